@@ -46,7 +46,7 @@ def render_espeak_set(root: Path, per_word: int, seed: int = 0) -> Path:
 
 def run(backend: str, data: Path, limit: int | None, model_dir: Path | None = None) -> dict:
     with tempfile.NamedTemporaryFile(suffix=".json") as f:
-        extra = [str(model_dir)] if model_dir and backend in ("kws", "whisper") else []
+        extra = [str(model_dir)] if model_dir and backend in ("kws", "fusion", "whisper") else []
         subprocess.run([sys.executable, __file__, "--child", backend, str(data), f.name, str(limit or 0)] + extra,
                        check=True, cwd=ROOT)
         return json.loads(Path(f.name).read_text())
@@ -66,7 +66,7 @@ def main() -> int:
                sys.argv[6] if len(sys.argv) > 6 else None)
         return 0
     p = argparse.ArgumentParser()
-    p.add_argument("--backends", nargs="+", default=["kws", "pocketsphinx", "pocketsphinx-plain"])
+    p.add_argument("--backends", nargs="+", default=["kws", "fusion", "pocketsphinx", "pocketsphinx-plain"])
     p.add_argument("--data", type=Path, default=None)
     p.add_argument("--espeak-per-word", type=int, default=8)
     p.add_argument("--limit", type=int, default=None, help="clips per folder (quick look)")

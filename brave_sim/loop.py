@@ -29,7 +29,7 @@ from brave_sim.scenario import Scenario, check_files, eeg_files
 from brave_sim.sim.decoder_model import SimulatedDecoder, default_confusion
 from brave_sim.sim.user import NAME as USER_NAME
 from brave_sim.sim.user import Observation, SimulatedUser, UserSettings
-from brave_sim.sim.voice_model import SimulatedVoiceChannel
+from brave_sim.sim.voice_model import MeasuredVoiceChannel, SimulatedVoiceChannel, load_voice_rates
 
 
 #: How long the arm may report `ok=False` before the run counts as failed (s).
@@ -180,6 +180,14 @@ def make_voice(scenario: Scenario, rng: np.random.Generator, clock: Clock | None
     if cfg.kind == "simulated":
         return SimulatedVoiceChannel(accuracy=cfg.accuracy, rejection_rate=cfg.rejection_rate,
                                      latency_s=cfg.latency_ms / 1000.0, word_s=cfg.word_s, rng=rng)
+    if cfg.kind == "measured":
+        try:
+            rates = _voice_rates(str(scenario.resolve(cfg.eval_file)),
+                                 str(scenario.resolve(cfg.durations_file)) if cfg.durations_file else None,
+                                 cfg.hangover_ms / 1000.0, cfg.word_s)
+        except (OSError, ValueError, KeyError) as exc:
+            raise BraveError(f"voice.eval_file {cfg.eval_file} is not a usable voice evaluation ({exc}).") from None
+        return MeasuredVoiceChannel(rates, rng=rng)
     mod = _need("brave_sim.voice.channel", "the speech voice channel")
     options = dict(cfg.options)
     options.setdefault("seed", seed)
@@ -187,6 +195,18 @@ def make_voice(scenario: Scenario, rng: np.random.Generator, clock: Clock | None
         return mod.SpeechVoiceChannel(clock=clock, **options)
     except TypeError as exc:
         raise BraveError(f"voice.options do not fit the speech channel ({exc}).") from None
+
+
+_RATES_CACHE: dict = {}
+
+
+def _voice_rates(eval_file: str, durations_file: str | None, hangover_s: float, word_s: float):
+    """Read a voice evaluation once per process (a sweep runs many episodes on one file)."""
+    key = (eval_file, durations_file, hangover_s, word_s)
+    if key not in _RATES_CACHE:
+        _RATES_CACHE[key] = load_voice_rates(eval_file, durations_file, hangover_s=hangover_s,
+                                             default_word_s=word_s)
+    return _RATES_CACHE[key]
 
 
 def joint_limits_for(backend) -> JointLimits:
@@ -277,6 +297,7 @@ class _Episode:
         self.user = SimulatedUser(self.plan, self.voice if self.voice is not None else _Mute(),
                                   UserSettings(**sc.user.model_dump(),
                                                drive_speed_rad_s=sc.control.ka * sc.control.decision_rate_hz,
+                                               nudge_step_rad=sc.control.kh,
                                                word_s=sc.voice.word_s),
                                   self.rng_user)
         start = self.backend.read().positions
@@ -464,18 +485,28 @@ class _Episode:
                 self._adapt_to(event, t)
 
     def _adapt_to(self, correction: dict, t: float) -> None:
-        """Hand the window behind the judged decision to the decoder, labelled by the user:
-        a confirmation keeps the decoded label, a rejection of one direction means the other
-        (in a mode the user only ever rejects a movement the wrong way, see the user model)."""
+        """Hand the window behind the judged decision to the decoder, labelled by the user.
+
+        A decoder whose adapt() takes `accepted` gets the decoded label and the verdict (a "no"
+        is the partial label "not this class": the user also rejects movements begun while it
+        wanted rest); an older one gets the decoded label for a "yes" and the other direction
+        for a "no"."""
+        import inspect
+
         decoded = correction["decoded"]
-        label = decoded if correction["accepted"] else _OPPOSITE.get(decoded)
+        partial = "accepted" in inspect.signature(self.decoder.adapt).parameters
+        label = decoded if correction["accepted"] or partial else _OPPOSITE.get(decoded)
         window = self._history.window_of(decoded)
         if label is None or window is None:
             return
         ica = getattr(self.decoder, "ica_matrix", None)
         if ica is not None:
             window = np.asarray(ica, float) @ window
-        updated = bool(self.decoder.adapt(window.astype(np.float32), label))
+        if partial:
+            updated = bool(self.decoder.adapt(window.astype(np.float32), label,
+                                              accepted=bool(correction["accepted"])))
+        else:
+            updated = bool(self.decoder.adapt(window.astype(np.float32), label))
         self.stats["adaptations"] += int(updated)
         self.events.log({"event": "adapt", "t": t, "decoded": decoded, "label": label,
                          "accepted": correction["accepted"], "updated": updated})

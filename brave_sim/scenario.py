@@ -40,7 +40,8 @@ class TaskConfig(_Section):
 
 
 class ControlConfig(_Section):
-    ka: float = Field(0.03, gt=0, le=0.5)
+    #: 0 = the decoder moves nothing (voice alone), for measuring the decoder's share
+    ka: float = Field(0.03, ge=0, le=0.5)
     kh: float = Field(0.05, ge=0, le=0.5)
     decision_rate_hz: float = Field(15.0, ge=1, le=100)
     control_period_s: float = Field(0.01, ge=0.001, le=0.1)
@@ -91,7 +92,7 @@ class DecoderConfig(_Section):
     #: pass each HITL confirmation / rejection with its EEG window to the decoder's adapt()
     adapt: bool = False
     #: bundle: how the OnlineDecoder adapts when adapt = true
-    adaptation: Literal["meta", "recentre"] = "meta"
+    adaptation: Literal["meta", "recentre", "session"] = "meta"
 
     @model_validator(mode="after")
     def _check(self):
@@ -106,7 +107,16 @@ class DecoderConfig(_Section):
 
 
 class VoiceConfig(_Section):
-    kind: Literal["simulated", "speech", "none"] = "simulated"
+    #: "simulated": the flat-rate model (accuracy / rejection_rate below, a named option);
+    #: "measured": the model at the per-word rates of a `brave voice-eval` file (eval_file);
+    #: "speech": real clips through the real recogniser; "none"
+    kind: Literal["simulated", "measured", "speech", "none"] = "simulated"
+    #: measured: a voice_eval.json written by `brave voice-eval` (held-out speakers)
+    eval_file: Optional[str] = None
+    #: measured: word durations (docs/results/voice/word_durations.py); unset: word_s for all
+    durations_file: Optional[str] = None
+    #: measured: the endpointer's hangover, speech offset to utterance end (added to latency)
+    hangover_ms: float = Field(300.0, ge=0, le=5000)
     accuracy: float = Field(0.95, ge=0, le=1)
     rejection_rate: float = Field(0.02, ge=0, le=1)
     latency_ms: float = Field(300.0, ge=0, le=5000)
@@ -118,6 +128,8 @@ class VoiceConfig(_Section):
     def _check(self):
         if self.accuracy + self.rejection_rate > 1.0 + 1e-9:
             raise ValueError("accuracy + rejection_rate must not exceed 1")
+        if self.kind == "measured" and not self.eval_file:
+            raise ValueError("kind = 'measured' needs eval_file = PATH (a voice_eval.json)")
         return self
 
 
@@ -140,6 +152,27 @@ class UserConfig(_Section):
     #: "no" after this many wrong decoded movements among the last `reject_memory` perceived
     reject_after: int = Field(3, ge=1, le=100)
     reject_memory: int = Field(4, ge=1, le=100)
+    # how a trained user plays the HITL law (docs/study.md, "the trained user"); off by default
+    #: coarse travel by voice nudges (K_h), imagery for the fine rest
+    coarse_by_voice: bool = False
+    #: ... while at least this fraction of a nudge step is left to travel
+    coarse_fraction: float = Field(0.75, gt=0, le=5)
+    #: say the next nudge before the last is seen landing (same direction, a whole step left)
+    pipeline_nudges: bool = False
+    #: fine travel by imagery inside the nudge zone too (instead of nudges)
+    fine_by_imagery: bool = False
+    #: the words for +1 / -1 nudges (up/right = +1, down/left = -1)
+    nudge_plus: Literal["up", "right"] = "up"
+    nudge_minus: Literal["down", "left"] = "down"
+    #: end planned imagery this much early (the decoder's lag as the user learned it)
+    anticipate_s: float = Field(0.0, ge=0, le=5)
+    #: after a mode switch, fix an earlier joint that drifted before moving on
+    recheck_on_switch: bool = False
+    #: with use_poses: say "grip" in the active mode, no switch to fingers and back
+    pose_without_mode: bool = False
+    #: lifting with an empty hand for regrasp_after_s: open it and reach again
+    regrasp: bool = False
+    regrasp_after_s: float = Field(1.0, ge=0.1, le=10)
 
     @model_validator(mode="after")
     def _check_reject(self):
@@ -263,6 +296,10 @@ def check_files(scenario: Scenario, origin: str) -> None:
         bundle = scenario.resolve(scenario.decoder.bundle)
         if not bundle.exists():
             raise BraveError(f"{origin}: decoder.bundle file {bundle} does not exist.")
+    for key in ("eval_file", "durations_file"):
+        name = getattr(scenario.voice, key) if scenario.voice.kind == "measured" else None
+        if name and not scenario.resolve(name).is_file():
+            raise BraveError(f"{origin}: voice.{key} file {scenario.resolve(name)} does not exist.")
     for name in eeg_files(scenario.eeg.source):
         recording = scenario.resolve(name)
         if not recording.exists():

@@ -36,7 +36,7 @@ HOST_CFLAGS := -std=c99 -O1 -g -Wall -Wextra -Werror -Icore -fsanitize=address,u
 CLANG ?= $(firstword $(foreach c,clang clang-16 clang-15 clang-14,$(shell command -v $(c) 2>/dev/null)))
 LIBFUZZER := $(if $(CLANG),$(BUILD)/host/fuzz_core_libfuzzer)
 SIM_CFLAGS := -O2 -g -Wall -Wextra -I/usr/include/simavr
-SIM_LIBS := -lsimavrparts -lsimavr -lutil -lpthread
+SIM_LIBS := -lsimavr -lutil -lpthread
 
 .PHONY: all check size clean $(BOARDS)
 all: $(BOARDS) $(BUILD)/host/test_core $(BUILD)/host/fuzz_core $(LIBFUZZER) $(BUILD)/sim/brave_simavr size

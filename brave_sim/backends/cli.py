@@ -21,6 +21,9 @@ def register(subparsers) -> None:
     sim.add_argument("--fast", action="store_true", help="free-running time instead of real time")
     sim.add_argument("--link", help="also make this symlink to the pty (a stable port name)")
     sim.add_argument("--eeprom", help="keep the board's EEPROM (its calibration) in this file")
+    sim.add_argument("--rt-priority", action="store_true",
+                     help="run the simulated board SCHED_FIFO (root): a busy host then delays only "
+                          "the host side of each round trip, as with a real board")
     sim.add_argument("--trace", action="store_true",
                      help="after the pty line, print every servo frame: W <sim s> <7 pulse widths in us>")
     sim.set_defaults(func=_sim)
@@ -32,7 +35,8 @@ def _build(args) -> int:
 
 
 def _sim(args) -> int:
-    board = FirmwareSim(args.board, fast=args.fast, link=args.link, trace=args.trace, eeprom=args.eeprom)
+    board = FirmwareSim(args.board, fast=args.fast, link=args.link, trace=args.trace, eeprom=args.eeprom,
+                        rt_priority=args.rt_priority)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -15,9 +15,13 @@ import numpy as np
 
 from brave_sim.interfaces import JOINTS
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 N_SERVOS = len(JOINTS)
-TELEMETRY_BODY_LEN = 1 + (11 * N_SERVOS + 7) // 8 + 3   # flags, 7 packed angles, 3 counters
+U11_BYTES = (11 * N_SERVOS + 7) // 8                   # seven 11-bit angles: 10 bytes
+TELEMETRY_BODY_LEN = 1 + U11_BYTES + 3                  # flags, 7 packed angles, 3 counters
+SET_TARGETS_BODY_LEN = U11_BYTES                        # protocol 3: 7 packed targets
+TARGET_BELOW = 0x7FF      # a SET_TARGETS value below 0 (reads as -1: below every limit)
+TARGET_WIRE_MAX = 2046    # larger targets go as this (beyond every limit all the same)
 MAX_PAYLOAD = 64          # decoded type + seq + body + crc, either direction
 MAX_RX_PAYLOAD = 24       # the firmware's receive limit
 PING_MAX = 16
@@ -245,12 +249,29 @@ def ping(seq: int, data: bytes = b"") -> bytes:
     return encode_frame(PING, seq, data)
 
 
+def target_to_wire(tenths: int) -> int:
+    """A target as SET_TARGETS carries it: 0..2046 as is, above as 2046, below 0 as TARGET_BELOW.
+    The firmware clamps and counts each exactly as it would the value itself."""
+    return TARGET_BELOW if tenths < 0 else min(int(tenths), TARGET_WIRE_MAX)
+
+
+def target_from_wire(value: int) -> int:
+    return -1 if value == TARGET_BELOW else value
+
+
 def set_targets(seq: int, tenths) -> bytes:
+    """SET_TARGETS, protocol 3: seven 11-bit targets in 10 bytes, 16 bytes on the wire."""
     values = [int(v) for v in tenths]
     if len(values) != N_SERVOS:
         raise ValueError(f"SET_TARGETS needs {N_SERVOS} values, got {len(values)}")
-    values = [max(-32768, min(32767, v)) for v in values]
-    return encode_frame(SET_TARGETS, seq, struct.pack("<7h", *values))
+    return encode_frame(SET_TARGETS, seq, pack_u11([target_to_wire(v) for v in values]))
+
+
+def parse_set_targets(body: bytes) -> tuple[int, ...]:
+    """The targets of a SET_TARGETS body as the firmware reads them (tests, tools)."""
+    if len(body) != SET_TARGETS_BODY_LEN:
+        raise ProtocolError("framing", "SET_TARGETS body has a bad length")
+    return tuple(target_from_wire(v) for v in unpack_u11(body, N_SERVOS))
 
 
 def estop(seq: int) -> bytes:
@@ -275,7 +296,8 @@ def cal_write(seq: int, servo: int, cal: Calibration) -> bytes:
 
 def pack_u11(values) -> bytes:
     """Angles in 11 bits each (value i in bits 11i..11i+10 of a little-endian bit string),
-    clamped to 0..2047: TELEMETRY's seven take 10 bytes instead of 14 (brave_pack_u11 in C)."""
+    clamped to 0..2047: TELEMETRY's and SET_TARGETS' seven take 10 bytes instead of 14
+    (brave_pack_u11 in C)."""
     acc = 0
     for i, v in enumerate(values):
         acc |= min(max(int(v), 0), 2047) << (11 * i)

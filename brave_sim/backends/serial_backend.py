@@ -14,6 +14,7 @@ the real arm follow the same deterministic path as on the twin for one seed.
 from __future__ import annotations
 
 import os
+import select
 import time
 
 import numpy as np
@@ -43,6 +44,7 @@ class SerialBackend(ArmBackend):
         self.reconnect_interval = float(reconnect_interval)
         self.keepalive_s = float(keepalive_s)
         self._serial: serial.Serial | None = None
+        self._fd: int | None = None
         self._reader = p.FrameReader()
         self._seq = 0
         self._resync = False
@@ -87,11 +89,12 @@ class SerialBackend(ArmBackend):
         ser.open()
         ser.reset_input_buffer()
         self._serial = ser
+        self._fd = getattr(ser, "fd", None)   # POSIX ports: read straight from the descriptor
         self._reader = p.FrameReader()
         self._resync = True
 
     def _close_port(self) -> None:
-        ser, self._serial = self._serial, None
+        ser, self._serial, self._fd = self._serial, None, None
         if ser is not None:
             try:
                 ser.close()
@@ -148,7 +151,7 @@ class SerialBackend(ArmBackend):
             frame = b"\x00" + frame
             self._resync = False
         t0 = time.perf_counter()
-        ser.write(frame)
+        self._write(ser, frame)
         self._counts["frames_sent"] += 1
         deadline = t0 + (self.timeout if timeout is None else timeout)
         while True:
@@ -157,8 +160,7 @@ class SerialBackend(ArmBackend):
                 self._counts["timeouts"] += 1
                 self._resync = True
                 return None
-            ser.timeout = left
-            data = ser.read(max(1, ser.in_waiting))
+            data = self._read_some(left)
             if not data:
                 continue
             for fr in self._reader.feed(data):
@@ -175,6 +177,38 @@ class SerialBackend(ArmBackend):
                     self._counts["nacks"] += 1
                     self._event("firmware_nack", request=reply.request, reason=reply.reason)
                 return reply
+
+    def _write(self, ser, frame: bytes) -> None:
+        """One os.write on the descriptor (a frame always fits a port's buffer); pyserial's write,
+        which also waits for the port to be writable again, only for what did not fit."""
+        if self._fd is not None:
+            try:
+                n = os.write(self._fd, frame)
+            except BlockingIOError:
+                n = 0
+            frame = frame[n:]
+            if not frame:
+                return
+        ser.write(frame)
+
+    def _read_some(self, timeout: float) -> bytes:
+        """Whatever the port holds within `timeout` s, in one select and one read (a reply comes
+        in one burst). pyserial's read would reconfigure the port for every new timeout (two
+        termios calls) and read in pieces; it is the fallback for ports without a descriptor."""
+        if self._fd is None:
+            ser = self._serial
+            ser.timeout = timeout
+            return ser.read(max(1, ser.in_waiting))
+        ready, _, _ = select.select([self._fd], [], [], max(0.0, timeout))
+        if not ready:
+            return b""
+        try:
+            data = os.read(self._fd, 4096)
+        except (BlockingIOError, InterruptedError):
+            return b""
+        if not data:                      # readable but empty: the other end is gone
+            raise serial.SerialException("the port returned no data (device disconnected?)")
+        return data
 
     def _handshake(self) -> p.Version | None:
         deadline = time.monotonic() + self.handshake_timeout

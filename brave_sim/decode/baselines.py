@@ -14,6 +14,8 @@ from pyriemann.tangentspace import TangentSpace
 from pyriemann.geometry.base import invsqrtm
 from pyriemann.geometry.covariance import covariances
 from pyriemann.geometry.mean import mean_euclid, mean_riemann
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.validation import check_is_fitted
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
 from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import make_pipeline
@@ -27,6 +29,29 @@ def make_csp_lda(n_components: int = 6, **_ignored):
     """CSP log-variance features (Ledoit-Wolf regularised) into linear discriminant analysis."""
     return make_pipeline(CSP(n_components=n_components, reg="ledoit_wolf", log=True),
                          LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto"))
+
+
+class CSPLDAClassifier(ClassifierMixin, BaseEstimator):
+    """The CSP+LDA baseline as an ensemble member: its `transform` gives the CSP log-variances."""
+
+    def __init__(self, n_components: int = 6):
+        self.n_components = n_components
+
+    def fit(self, X, y):
+        self.pipeline_ = make_csp_lda(self.n_components).fit(np.asarray(X, dtype=np.float64), y)
+        self.classes_ = self.pipeline_.classes_
+        return self
+
+    def predict_proba(self, X) -> np.ndarray:
+        check_is_fitted(self, "pipeline_")
+        return self.pipeline_.predict_proba(np.asarray(X, dtype=np.float64))
+
+    def predict(self, X) -> np.ndarray:
+        return self.classes_[self.predict_proba(X).argmax(axis=1)]
+
+    def transform(self, X) -> np.ndarray:
+        check_is_fitted(self, "pipeline_")
+        return self.pipeline_[0].transform(np.asarray(X, dtype=np.float64))
 
 
 def make_ts_lr(C: float = 1.0, seed: int = 0, **_ignored):

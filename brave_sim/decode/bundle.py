@@ -37,6 +37,9 @@ ONNX_FILE = "ensemble.onnx"
 TRUSTED_FOREST_TYPES: tuple[str, ...] = ("sklearn.tree._tree.Tree",)
 #: Documentation a bundle folder may hold unlisted (never parsed; still checked for pickles).
 DOC_FILES: tuple[str, ...] = ("MODEL_CARD.md", "README.md")
+#: Members a bundle (safetensors + skops + ONNX) can hold; "ts" needs a matrix logarithm,
+#: which ONNX has no operator for.
+BUNDLED_MEMBERS = ("lstm", "cnn", "rf")
 _PICKLE_SUFFIXES = (".pkl", ".pickle", ".joblib", ".pt", ".pth", ".ckpt", ".npy.pkl", ".dill")
 
 
@@ -48,6 +51,10 @@ def save_bundle(model, path, metadata: dict | None = None, onnx: bool = True) ->
     "step", "metrics", "training" from it (the ICA matrix defaults to the identity).
     """
     path = Path(path)
+    unbundled = [n for n in model.members_ if n not in BUNDLED_MEMBERS]
+    if unbundled:
+        raise BraveError(f"the member(s) {', '.join(unbundled)} cannot be saved in a bundle yet "
+                         f"(bundles hold {', '.join(BUNDLED_MEMBERS)}); train with those members.")
     if path.exists() and any(path.iterdir()) and not (path / MANIFEST).exists():
         raise BraveError(f"{path} exists and is not a decoder bundle; choose another --out.")
     docs = {n: (path / n).read_bytes() for n in DOC_FILES if (path / n).is_file()}  # kept

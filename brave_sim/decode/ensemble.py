@@ -3,14 +3,18 @@
 The meta-classifier never sees a member's in-sample probabilities: they come from
 out-of-fold prediction with folds grouped by trial (`groups=`), or by contiguous blocks of windows
 when no groups are given (windows of one trial are contiguous, so at most the trials at a
-block edge straddle two folds).
+block edge straddle two folds). With `stack_cv="subject"` the folds are whole subjects
+(`subject_ids=`), so the meta-classifier learns how far to trust each member on subjects it
+never saw, which is what a cross-subject decoder faces.
+Optional members "ts" (tangent space + LR) and "csp" (CSP + LDA) put the two baselines inside
+the stack, so that the ensemble has their decision to fall back on.
 """
 from __future__ import annotations
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.linear_model import LogisticRegression
-from sklearn.model_selection import KFold, StratifiedGroupKFold
+from sklearn.model_selection import GroupKFold, KFold, StratifiedGroupKFold
 from sklearn.utils.validation import check_is_fitted
 
 from brave_sim.decode.features import apply_spatial, euclidean_alignment_matrix
@@ -18,12 +22,20 @@ from brave_sim.decode.forest import RFClassifier
 from brave_sim.decode.nets import CNNClassifier, LSTMClassifier
 
 MEMBER_NAMES: tuple[str, ...] = ("lstm", "cnn", "rf")
+#: Every member make_member knows: the three of the paper, then the two baseline members.
+KNOWN_MEMBERS: tuple[str, ...] = MEMBER_NAMES + ("ts", "csp")
+STACK_CV = ("trial", "subject")
 
 
 class BraveEnsemble(ClassifierMixin, BaseEstimator):
     """The BRAVE decoder on windows (n_windows, n_channels, n_samples) in µV.
 
-    members: any subset of ("lstm", "cnn", "rf"); one member alone is that model, unstacked.
+    members: any subset of ("lstm", "cnn", "rf", "ts", "csp"); one member alone is that model,
+        unstacked. "ts": OAS covariance -> tangent space -> LR (the TS+LR baseline); "csp":
+        CSP (6 components) -> shrinkage LDA (the CSP+LDA baseline).
+    stack_cv: "trial" (default) makes the stacking folds of whole trials (`groups=`);
+        "subject" makes them of whole subjects (`subject_ids=`, at least 2), falling back to
+        trials when fit gets fewer than two subjects.
     align: "euclidean" re-centres each subject's windows by the inverse square root of its mean
         covariance (no labels needed). Training subjects come from `subject_ids=` in fit
         (else all windows are one subject). At prediction, `align_predict="batch"` estimates
@@ -37,7 +49,7 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
     def __init__(self, sfreq=125.0, ch_names=None, members=MEMBER_NAMES, align=None,
                  align_predict="batch", augment=None, cv=4, epochs=30, batch_size=64, lstm_hidden=64,
                  cnn_filters=16, dropout=0.5, n_estimators=100, n_csp=4, meta_C=1.0,
-                 random_state=0, n_threads=1):
+                 random_state=0, n_threads=1, stack_cv="trial"):
         self.sfreq = sfreq
         self.ch_names = ch_names
         self.members = members
@@ -55,6 +67,7 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
         self.meta_C = meta_C
         self.random_state = random_state
         self.n_threads = n_threads
+        self.stack_cv = stack_cv
 
     # ------------------------------------------------------------ building blocks
     def make_member(self, name: str):
@@ -75,7 +88,13 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
         if name == "rf":
             return RFClassifier(n_estimators=self.n_estimators, n_csp=self.n_csp,
                                 random_state=self.random_state, n_jobs=self.n_threads)
-        raise ValueError(f"unknown ensemble member {name!r}; choose from {MEMBER_NAMES}")
+        if name == "ts":
+            from brave_sim.decode.tangent import TangentSpaceClassifier
+            return TangentSpaceClassifier(sfreq=self.sfreq, random_state=self.random_state)
+        if name == "csp":
+            from brave_sim.decode.baselines import CSPLDAClassifier
+            return CSPLDAClassifier()
+        raise ValueError(f"unknown ensemble member {name!r}; choose from {KNOWN_MEMBERS}")
 
     def _check_X(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
@@ -119,8 +138,21 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
                                   else np.eye(X.shape[1]))
         Xa = self._aligned(X, subject_ids)
         self.meta_ = None
+        if self.stack_cv not in STACK_CV:
+            raise ValueError(f"stack_cv must be one of {STACK_CV}, not {self.stack_cv!r}")
         if len(names) > 1:
-            folds = list(self._splitter(groups, y).split(Xa, y, groups))
+            if (self.stack_cv == "subject" and subject_ids is not None
+                    and len(np.unique(subject_ids)) >= 2):
+                subjects = np.asarray(subject_ids)
+                folds = list(GroupKFold(n_splits=min(self.cv, len(np.unique(subjects)))).split(
+                    Xa, y, subjects))
+                self.stack_groups_ = "subject"
+            else:
+                folds = list(self._splitter(groups, y).split(Xa, y, groups))
+                self.stack_groups_ = "trial" if groups is not None else "blocks"
+            self.stack_fold_ = np.full(len(y), -1)
+            for k, (_, test) in enumerate(folds):
+                self.stack_fold_[test] = k
             oof = [self._out_of_fold(n, Xa, y, folds) for n in names]
             self.oof_probabilities_ = np.concatenate(oof, axis=1)
             self.meta_ = LogisticRegression(C=self.meta_C, max_iter=2000).fit(

@@ -75,18 +75,34 @@ def default_model_factories() -> dict[str, ModelFactory]:
     }
 
 
-def _fit(estimator, X, y, groups):
-    """Fit, handing trial ids to estimators whose fit takes them (for their own inner OOF folds)."""
+def _accepts(fn, name: str) -> bool:
+    try:
+        return name in inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def _fit(estimator, X, y, groups, subject_ids=None):
+    """Fit, handing trial ids to estimators whose fit takes them (for their own inner OOF folds)
+    and subject ids to those that take `subject_ids` (per-subject alignment, subject-grouped
+    stacking). Subject ids are not labels: they name whose recording a window is."""
     if isinstance(estimator, WithICA):
         return estimator.fit(X, y, groups)
-    try:
-        params = inspect.signature(estimator.fit).parameters
-    except (TypeError, ValueError):
-        params = {}
+    kwargs = {}
     for name in ("groups", "trial_ids"):
-        if name in params:
-            return estimator.fit(X, y, **{name: groups})
-    return estimator.fit(X, y)
+        if _accepts(estimator.fit, name):
+            kwargs[name] = groups
+            break
+    if subject_ids is not None and _accepts(estimator.fit, "subject_ids"):
+        kwargs["subject_ids"] = subject_ids
+    return estimator.fit(X, y, **kwargs)
+
+
+def _predict_proba(estimator, X, subject_ids=None) -> np.ndarray:
+    """predict_proba, with the windows' subject ids for estimators that re-centre per subject."""
+    if subject_ids is not None and _accepts(estimator.predict_proba, "subject_ids"):
+        return np.asarray(estimator.predict_proba(X, subject_ids=subject_ids))
+    return np.asarray(estimator.predict_proba(X))
 
 
 class _FittedMember:
@@ -345,11 +361,11 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
                     log(f"{name}: unavailable ({exc})")
                     continue
                 t0 = time.perf_counter()
-                _fit(est, X_tr, y_tr, ws.trial_ids[train_rows])
+                _fit(est, X_tr, y_tr, ws.trial_ids[train_rows], ws.subject_ids[train_rows])
                 if name == "ensemble":
                     fitted_ensemble = est
             t1 = time.perf_counter()
-            proba = np.asarray(est.predict_proba(X_te))
+            proba = _predict_proba(est, X_te, ws.subject_ids[test_rows])
             t2 = time.perf_counter()
             classes_ = np.asarray(est.classes_)
             pred = classes_[proba.argmax(1)]
@@ -440,9 +456,10 @@ def window_sweep(trials: TrialSet, models, folds, windows, step, seed, model_par
                     est = _FittedMember(fitted_ensemble, name)
                 else:
                     est = models[name](trials.sfreq, trials.ch_names, seed + k, **model_params.get(name, {}))
-                    _fit(est, ws.X[train_rows], ws.y[train_rows], ws.trial_ids[train_rows])
+                    _fit(est, ws.X[train_rows], ws.y[train_rows], ws.trial_ids[train_rows],
+                         ws.subject_ids[train_rows])
                     fitted_ensemble = est if name == "ensemble" else fitted_ensemble
-                proba = np.asarray(est.predict_proba(ws.X[test_rows]))
+                proba = _predict_proba(est, ws.X[test_rows], ws.subject_ids[test_rows])
                 hits[name].append(np.asarray(est.classes_)[proba.argmax(1)] == ws.y[test_rows])
                 if name not in latency:
                     latency[name] = time_single_window(est, ws.X[test_rows])

@@ -15,25 +15,30 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.decode.adaptation import SessionAdapter
 from brave_sim.decode.features import inverse_sqrt, window_covariances
 from brave_sim.interfaces import ACTION_OF_CLASS, Chunk, Decision
 
 IDLE_CLASSES = ("idle", "rest")
-ADAPTATIONS = (None, "meta", "recentre")
+ADAPTATIONS = (None, "meta", "recentre", "session")
 
 
 class OnlineDecoder:
     """Stream decoder around a fitted BraveEnsemble (or an OnnxEnsemble engine).
 
     adaptation: None, "meta" (labelled corrections nudge the meta-classifier by one gradient
-    step each) or "recentre" (unsupervised: the alignment follows the running mean covariance
-    of the decided windows; needs a model trained with align="euclidean").
+    step each), "recentre" (unsupervised: the alignment follows the running mean covariance
+    of the decided windows; needs a model trained with align="euclidean") or "session"
+    (brave_sim.decode.adaptation.SessionAdapter: band-power features re-centred on the
+    session's own EEG, and a residual logistic correction of the output refitted on every
+    confirmation / rejection; works with any bundle). `session_options` go to SessionAdapter.
     """
 
     def __init__(self, model, ica_matrix=None, sfreq: float = 125.0, window: int = 150,
                  decision_rate_hz: float | None = 15.0, threshold: float = 0.5,
                  hysteresis: float = 0.1, adaptation: str | None = None, engine=None,
-                 meta_learning_rate: float = 0.05, recentre_halflife: float = 150.0):
+                 meta_learning_rate: float = 0.05, recentre_halflife: float = 150.0,
+                 session_options: dict | None = None):
         if adaptation not in ADAPTATIONS:
             raise ValueError(f"adaptation must be one of {ADAPTATIONS}, not {adaptation!r}")
         if adaptation == "recentre" and getattr(model, "align", None) != "euclidean":
@@ -56,6 +61,7 @@ class OnlineDecoder:
         self.adaptation = adaptation
         self.meta_learning_rate = meta_learning_rate
         self.recentre_halflife = recentre_halflife
+        self.session_options = dict(session_options or {})
         self._alignment = np.asarray(getattr(model, "alignment_matrix_", np.eye(n_ch)), float)
         meta = getattr(model, "meta_", None)
         if meta is not None:
@@ -102,6 +108,9 @@ class OnlineDecoder:
         inv = np.linalg.inv(self._alignment)
         self._cov = inv @ inv.T
         self._recentre = self._alignment.copy()
+        # a new object (never cleared in place): copies of a decoder share nothing of it
+        self.session = (SessionAdapter(self.classes, **self.session_options)
+                        if self.adaptation == "session" else None)
 
     def push(self, chunk: Chunk) -> None:
         """Add a chunk (filtered µV); faults or non-finite samples restart the clean-data count."""
@@ -144,7 +153,14 @@ class OnlineDecoder:
         if self.adaptation == "recentre":
             self._update_recentre(window)
         proba, _ = self._probabilities(window)
+        if self.session is not None:
+            features = self.session.features_of(window[0], proba)
+            self.session.observe(features)
+            self.session.observe_output(proba)
+            proba = self.session.adjust(proba, features)
         label = self._choose(proba)
+        if self.session is not None and label not in IDLE_CLASSES and self.session.veto(label, features):
+            label = self._label = "idle"  # this session's verdicts say that movement is wrong here
         latency = time.perf_counter() - start
         probs = {c: float(p) for c, p in zip(self.classes, proba)}
         return Decision(t=t, label=label, action=ACTION_OF_CLASS.get(label, 0),
@@ -194,26 +210,41 @@ class OnlineDecoder:
         self._recentre = inverse_sqrt(self._cov)
 
     # ------------------------------------------------------------ adaptation
-    def adapt(self, window: np.ndarray, label: str) -> bool:
+    def adapt(self, window: np.ndarray, label: str, accepted: bool = True) -> bool:
         """Learn from one labelled correction (window: (n_ch, n_samples) ICA-cleaned µV).
 
-        Returns True when something was updated. "meta": one cross-entropy gradient step on the
-        meta-classifier's weights; "recentre": the window joins the running covariance.
+        accepted=True: the user confirmed that the window was `label`; False: the user rejected
+        `label` for it (a partial label: "not this class"). Returns True when something was
+        updated. "meta": one gradient step on the meta-classifier's weights (cross-entropy,
+        or -log(1 - p) for a rejection); "recentre": the window joins the running covariance;
+        "session": the window joins the session's labelled set and the correction is refitted
+        (False until it has enough labels). A label that is not a class, or a window of the
+        wrong shape, is a ValueError.
         """
-        window = np.asarray(window, dtype=np.float32)[None]
+        window = np.asarray(window, dtype=np.float32)
+        if window.shape != self._buffer.shape:
+            raise ValueError(f"window must be shaped {self._buffer.shape}, not {window.shape}")
+        if not np.all(np.isfinite(window)):
+            raise ValueError("window holds non-finite samples")
+        label = "rest" if label == "idle" and "rest" in self.classes else str(label)
+        if self.adaptation is not None and label not in self.classes:
+            raise ValueError(f"label {label!r} is not one of {self.classes}")
+        window = window[None]
         if self.adaptation == "recentre":
             self._update_recentre(window)
             return True
+        if self.adaptation == "session":
+            proba, _ = self._probabilities(window)
+            return self.session.add(proba, self.session.features_of(window[0], proba), label, accepted)
         if self.adaptation != "meta" or self.meta_W is None:
             return False
-        label = "rest" if label == "idle" and "rest" in self.classes else label
-        if label not in self.classes:
-            raise ValueError(f"label {label!r} is not one of {self.classes}")
         members = self._members(window)
         p = _softmax(self.meta_W @ members + self.meta_b)
         target = np.zeros_like(p)
-        target[self.classes.index(label)] = 1.0
-        grad = p - target
+        k = self.classes.index(label)
+        target[k] = 1.0
+        # accepted: d(-log p_k); rejected: d(-log(1 - p_k)) = p_k / (1 - p_k) * (target - p)
+        grad = p - target if accepted else p[k] / max(1 - p[k], 1e-6) * (target - p)
         self.meta_W -= self.meta_learning_rate * np.outer(grad, members)
         self.meta_b -= self.meta_learning_rate * grad
         return True

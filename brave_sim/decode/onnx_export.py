@@ -54,6 +54,11 @@ class _TorchPart(nn.Module):
 
 def export_onnx(ensemble, path: str | Path | None = None) -> onnx.ModelProto:
     """Export the fitted ensemble; writes `path` when given and returns the model."""
+    from brave_sim.decode.bundle import BUNDLED_MEMBERS
+
+    unsupported = [n for n in ensemble.members_ if n not in BUNDLED_MEMBERS]
+    if unsupported:
+        raise ValueError(f"ONNX export covers the members {BUNDLED_MEMBERS}, not {unsupported}")
     torch_model = _torch_graph(ensemble)
     names = list(ensemble.members_)
     if "rf" in names:

@@ -9,6 +9,12 @@ its reaction delay) and "go" after a stop it did not ask for. A movement is imag
 planned travel time, and at least `min_imagery_s` (what the user learns in calibration: a
 decoder with a 1.2 s window needs about that much imagery before it follows; it still lets go
 when it sees the joint past the target). Seeded RNG: a seed gives the same user.
+
+The "trained user" settings (all off by default; docs/study.md) make the same model play the
+HITL law as a practised user would, within the same limits: the grip pose by voice in any mode,
+the nudge words the recogniser hears best, fine travel by imagery, coarse travel by voice where
+the decoder is unreliable, fixing a drifted joint right after a switch, re-grasping an empty
+hand. With K_a = 0 (imagery moves nothing) it does not imagine and does not reject.
 """
 from __future__ import annotations
 
@@ -28,6 +34,11 @@ PHASES: tuple[tuple[str, str, str], ...] = (
 )
 _JOINT_OF_MODE = {"base": 0, "elbow": 1}
 _FINGERS = ("thumb", "index", "middle", "ring", "little")
+#: a nudge, once heard, is applied at the next decision and the servo takes ~0.45 s to move a
+#: step of 0.25 rad on the twin (ruckig + the MG996R model): when the user may judge it landed
+NUDGE_SETTLE_S = 0.5
+#: fingers closed this far on average (rad) before the grasp: the hand is in the way, open it
+HAND_CLOSED_RAD = 0.3
 
 
 def _as_array(value) -> np.ndarray:
@@ -82,6 +93,33 @@ class UserSettings:
     #: wrong action is)
     reject_after: int = 3
     reject_memory: int = 4
+    # ---- how a trained user plays the HITL law (all off by default: the basic user) ----
+    #: K_h as the user knows it from calibration (rad per nudge); the loop sets it
+    nudge_step_rad: float = 0.0
+    #: coarse travel by voice: nudge while a nudge brings the joint closer than it is, counting
+    #: the nudges already said but not yet seen; imagery only for the fine rest
+    coarse_by_voice: bool = False
+    #: nudge while at least this fraction of a step is left to travel
+    coarse_fraction: float = 0.75
+    #: say the next nudge before the last is seen landing (same way, a whole step left)
+    pipeline_nudges: bool = False
+    #: fine travel by imagery even inside the nudge zone (instead of nudges)
+    fine_by_imagery: bool = False
+    #: the words for a +1 and a -1 nudge (vocabulary: up/right = +1, down/left = -1); a trained
+    #: user picks the pair the recogniser hears best
+    nudge_plus: str = "up"
+    nudge_minus: str = "down"
+    #: end a planned burst of imagery this much early (the decoder's lag, learned in calibration)
+    anticipate_s: float = 0.0
+    #: after each mode switch look back at the joints already placed, and fix one that drifted
+    #: while the hand is still clear (before lowering the elbow onto the object)
+    recheck_on_switch: bool = False
+    #: call the grip pose in whatever mode is active (pose words act in any mode), skipping the
+    #: switch to fingers and back (only with use_poses)
+    pose_without_mode: bool = False
+    #: lifting with an empty hand this long: open it and go back to the reach
+    regrasp: bool = False
+    regrasp_after_s: float = 1.0
     extra: dict = field(default_factory=dict)
 
 
@@ -110,6 +148,10 @@ class SimulatedUser:
         self._settle_until = 0.0
         self._pulse_until = 0.0
         self._intent_history: deque[tuple[float, str]] = deque(maxlen=256)
+        #: nudges said but not yet seen landing: (time the user expects to see it, sign)
+        self._in_flight: list[tuple[float, int]] = []
+        self._switched_to: str | None = None
+        self._empty_since: float | None = None
         self.events: list[dict] = []
 
     @property
@@ -156,10 +198,12 @@ class SimulatedUser:
         return label
 
     # ------------------------------------------------------------ speaking
-    def _say(self, word: str, t: float) -> bool:
+    def _say(self, word: str, t: float, repeat: bool = False) -> bool:
+        """Say one word (one per utterance); `repeat`: a planned series (coarse nudges) that
+        need not wait `patience_s` before the same word again."""
         if t < self._busy_until:
             return False
-        if (self._last_word and self._last_word[0] == word
+        if (not repeat and self._last_word and self._last_word[0] == word
                 and t - self._last_word[1] < self.s.patience_s):
             return False  # give the last word time to be heard
         done = self.voice.say(word, t)
@@ -204,18 +248,42 @@ class SimulatedUser:
         obs = self._perceive(t)
         if obs is None:
             return self.intent
+        if self.s.regrasp and self._lost_the_object(t, obs):
+            return self.intent
         if self.done:
             self.intent = "idle"
             return self.intent
         name, mode, key = PHASES[self.phase_index]
+        if name == "grasp" and self.s.use_poses and self.s.pose_without_mode:
+            mode = obs.mode  # "grip" acts in any mode: no switch to fingers and back
         if obs.stopped:
             self.intent = "idle"
             self._say("go", t)
             return self.intent
+        if (self.s.regrasp and name in ("turn", "reach")
+                and float(np.mean(obs.positions[2:])) > HAND_CLOSED_RAD):
+            # the hand closed before the grasp (a word heard as "grip"): open it first
+            self.intent = "idle"
+            if t >= self._settle_until:
+                self._say("open", t)
+            return self.intent
         if obs.mode != mode:
             self.intent = "idle"
-            self._say(mode, t)
+            if t >= self._settle_until:  # wait to see whether the last word switched it
+                self._say(mode, t)
             return self.intent
+        if self.s.recheck_on_switch and self._switched_to != obs.mode:
+            self._switched_to = obs.mode
+            if self._look_back(t, obs):
+                return self.intent
+        holding_reach = False
+        if name == "grasp" and self.s.use_poses and self.s.pose_without_mode:
+            reach_error = self._error(obs, "elbow", "elbow_reach") if obs.mode == "elbow" else 0.0
+            if not obs.grasped and abs(reach_error) > self.s.tolerance_rad:
+                # the elbow is still active: keep it at the reach (imagery) before gripping
+                key, mode, holding_reach = "elbow_reach", "elbow", True
+            else:
+                key, mode = "fingers_closed", "fingers"
         error = self._error(obs, mode, key)
         if name == "grasp" and obs.grasped:
             if self._grasp_seen_at is None:
@@ -236,9 +304,17 @@ class SimulatedUser:
         if t < self._settle_until and abs(error) <= self.s.nudge_zone_rad:
             self.intent = "idle"  # a nudge is on its way: wait to see it land
             return self._maybe_reject(t)
-        if name == "grasp" and self.s.use_poses:
+        if name == "grasp" and self.s.use_poses and not holding_reach:
             self.intent = "idle"
-            self._say("grip", t)
+            if t >= self._settle_until:
+                self._say("grip", t)
+            return self.intent
+        if self.s.coarse_by_voice and self._coarse_nudge(t, error):
+            return self._maybe_reject(t)
+        if self.s.drive_speed_rad_s <= 0:  # imagery moves nothing (K_a = 0): voice alone
+            self.intent = "idle"
+            if t >= self._settle_until:
+                self._say(self.s.nudge_plus if error > 0 else self.s.nudge_minus, t)
             return self.intent
         direction = "right" if error > 0 else "left"
         moving = {"right": 1.0, "left": -1.0}.get(self.intent, 0.0)
@@ -252,19 +328,85 @@ class SimulatedUser:
                                      + self.s.decoder_lag_s)
         elif t < self._settle_until:
             self.intent = "idle"  # let the last movement or word land before judging it
-        elif abs(error) > self.s.nudge_zone_rad:
+        elif abs(error) > self.s.nudge_zone_rad or self.s.fine_by_imagery:
             # plan a movement that covers most of the error at the speed K_a gives
             self.intent = direction
             duration = (abs(error) - 0.5 * self.s.tolerance_rad) / max(self.s.drive_speed_rad_s, 1e-6)
+            duration = max(0.0, duration - self.s.anticipate_s)
             # a decoder that needs a whole window of imagery sees nothing in a shorter burst
             self._pulse_until = t + max(duration, self.s.min_imagery_s)
         else:
             self.intent = "idle"
-            self._say("up" if error > 0 else "down", t)
+            self._say(self.s.nudge_plus if error > 0 else self.s.nudge_minus, t)
         return self._maybe_reject(t)
 
+    def _lost_the_object(self, t: float, obs: Observation) -> bool:
+        """Lifting (or holding) with an empty hand for `regrasp_after_s`: open the hand and go
+        back to the reach (a grip that closed too high or too low, an object that slipped)."""
+        lifting = self.done or PHASES[self.phase_index][0] == "lift"
+        if not lifting or obs.grasped:
+            self._empty_since = None
+            return False
+        if self._empty_since is None:
+            self._empty_since = obs.t
+        if obs.t - self._empty_since < self.s.regrasp_after_s:
+            return False
+        self.intent = "idle"
+        if self._say("open", t):
+            self.events.append({"event": "user_goes_back", "t": t, "phase": "reach"})
+            self.done, self.phase_index = False, 1
+            self._grasp_seen_at, self._within_since, self._empty_since = None, None, None
+            self._decoded.clear()
+        return True
+
+    def _coarse_nudge(self, t: float, error: float) -> bool:
+        """Coarse travel by voice: say a nudge while what is left to travel is at least
+        `coarse_fraction` of a step of K_h (so a nudge overshoots by at most the rest of a step;
+        imagery finishes), one at a time unless `pipeline_nudges`.
+        True when the user is busy with nudges (imagery rests meanwhile)."""
+        step = self.s.nudge_step_rad
+        # a nudge that had landed by the moment the user now sees is in the positions it sees
+        seen_t = t - self.s.reaction_delay_s
+        self._in_flight = [(land, sign) for land, sign in self._in_flight if land > seen_t]
+        if step <= 0:
+            return False
+        if self._in_flight:
+            # another nudge before the last ones are seen only the same way and with a whole
+            # step still to go after them: a position seen mid-way can make the user count a
+            # landed nudge twice, which then only undershoots
+            flying = sum(sign for _, sign in self._in_flight)
+            remaining = error - step * flying
+            if not self.s.pipeline_nudges or remaining * flying <= 0 or abs(remaining) < step:
+                return True  # wait to see them land (or not: 1 in 5 words is not heard)
+        remaining = error - step * sum(sign for _, sign in self._in_flight)
+        if abs(remaining) < self.s.coarse_fraction * step:
+            return False
+        self.intent = "idle"
+        sign = 1 if remaining > 0 else -1
+        if self._say(self.s.nudge_plus if sign > 0 else self.s.nudge_minus, t, repeat=True):
+            # lands once heard, applied at the next decision and moved by the servo (~0.5 s for
+            # a step, measured on the twin)
+            self._in_flight.append((self._busy_until - self.s.word_gap_s + self.s.expect_latency_s
+                                    + NUDGE_SETTLE_S, sign))
+        return True
+
+    def _look_back(self, t: float, obs: Observation) -> bool:
+        """After a switch: if a joint placed earlier drifted off, go back to it now."""
+        for k, (name, mode, key) in enumerate(PHASES[:self.phase_index]):
+            if mode == "fingers":
+                continue
+            if abs(self._error(obs, mode, key)) > self.s.recheck_factor * self.s.tolerance_rad:
+                self.events.append({"event": "user_goes_back", "t": t, "phase": name})
+                self.phase_index = k
+                self._decoded.clear()
+                self._within_since = None
+                self.intent = "idle"
+                return True
+        return False
+
     def _maybe_reject(self, t: float) -> str:
-        if self.s.reject_wrong and self._decoder_keeps_failing():
+        # with K_a = 0 a decoded action moves nothing: nothing to reject
+        if self.s.reject_wrong and self.s.drive_speed_rad_s > 0 and self._decoder_keeps_failing():
             if self._say("no", t):
                 self._decoded.clear()
         return self.intent

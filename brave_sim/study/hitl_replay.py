@@ -3,7 +3,8 @@
 The loop logs every decision (decoded label, the user's intent) and every controller event
 (nudges, "no"/"yes" corrections, mode switches, stop/go) in the order they happened. Replaying
 that log with the rules of `brave_sim.control.HITLController` (a rejection cancels every
-decision the correction event lists in `undone_t` (older logs: the last decoded step) and vetoes
+decision the correction event lists in `undone_t` (older logs without it: the latest action,
+every step of its run of one label, as the controller does) and vetoes
 its label until the decoder changes its mind; nudges sum into H(t) for
 the next step; stop freezes everything) gives, per decision, the direction the active joint
 was finally moved in: K_a·a(t) + K_h·H(t) with rejected steps cancelled.
@@ -45,16 +46,36 @@ class DecisionOutcomes:
         return int(self.t.size)
 
 
+#: steps of one label closer than this belong to one action (HITLController.run_gap_s)
+RUN_GAP_S = 0.2
+
+
 def _sign(x: float) -> int:
     return int(np.sign(round(x, 12)))
 
 
 def replay_decisions(events: list[dict], ka: float, kh: float) -> DecisionOutcomes:
     """Replay the controller's HITL rules over the event log (events in log order)."""
+    t, decoded, intent, wanted, step_a, step_h, cancelled = _replay(events)
+    executed = [_sign(ka * a + kh * h) for a, h in zip(step_a, step_h)]
+    return DecisionOutcomes(
+        t=np.asarray(t, float), decoded=np.asarray(decoded, dtype=object),
+        intent=np.asarray(intent, dtype=object), wanted=np.asarray(wanted, int),
+        executed=np.asarray(executed, int), cancelled=np.asarray(cancelled, bool))
+
+
+def replay_steps(events: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """Per decision, the decoded action that stood (-1/0/+1, after rejections and vetoes) and
+    the nudge sum H applied with it: what K_a and K_h multiplied (the decoder's share)."""
+    _, _, _, _, step_a, step_h, _ = _replay(events)
+    return np.asarray(step_a, float), np.asarray(step_h, float)
+
+
+def _replay(events: list[dict]):
     t, decoded, intent, wanted, step_a, step_h, cancelled = [], [], [], [], [], [], []
     pending_h, stopped = 0.0, False
     veto: str | None = None
-    last_step: int | None = None  # index of the decision whose step a "no" would undo
+    run: list[int] = []  # the steps of the latest decoded action (one run of one label)
     for ev in events:
         kind = ev.get("event")
         if kind == "nudge":
@@ -64,7 +85,7 @@ def replay_decisions(events: list[dict], ka: float, kh: float) -> DecisionOutcom
         elif kind == "go":
             stopped = False
         elif kind == "mode":
-            pending_h, last_step, veto = 0.0, None, None
+            pending_h, run, veto = 0.0, [], None
         elif kind == "correction":
             if ev.get("accepted"):
                 veto = None
@@ -76,11 +97,12 @@ def replay_decisions(events: list[dict], ka: float, kh: float) -> DecisionOutcom
                         if step_a[i] != 0 and round(when, 6) in times:
                             step_a[i] = 0
                             cancelled[i] = True
-                elif last_step is not None:
-                    step_a[last_step] = 0
-                    cancelled[last_step] = True
+                else:  # older logs: the latest action, whole, as the controller does
+                    for i in run:
+                        step_a[i] = 0
+                        cancelled[i] = True
                 veto = ev.get("decoded")
-                last_step = None
+                run = []
         elif kind == "decision":
             label = str(ev.get("label", "idle"))
             want_intent = str(ev.get("intent", "idle"))
@@ -103,10 +125,7 @@ def replay_decisions(events: list[dict], ka: float, kh: float) -> DecisionOutcom
             step_h.append(pending_h)
             cancelled.append(blocked)
             if action != 0:
-                last_step = len(step_a) - 1
+                same = run and decoded[run[-1]] == label and t[-1] - t[run[-1]] <= RUN_GAP_S + 1e-9
+                run = (run if same else []) + [len(step_a) - 1]
             pending_h = 0.0
-    executed = [_sign(ka * a + kh * h) for a, h in zip(step_a, step_h)]
-    return DecisionOutcomes(
-        t=np.asarray(t, float), decoded=np.asarray(decoded, dtype=object),
-        intent=np.asarray(intent, dtype=object), wanted=np.asarray(wanted, int),
-        executed=np.asarray(executed, int), cancelled=np.asarray(cancelled, bool))
+    return t, decoded, intent, wanted, step_a, step_h, cancelled

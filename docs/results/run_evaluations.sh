@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The exact runs behind docs/evaluation.md. Each writes docs/results/<name>/{results.json,*.png}.
 # Usage: docs/results/run_evaluations.sh [stage...]   (stages: s001 mi loso_base loso_all
-#        within_base synth artifacts within_all; default: all, in that order). CPU only, nice 10.
+#        within_base synth artifacts within_all loso_stack loso_epoch; default: all, in order).
+#        CPU only, nice 10.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 D=${BRAVE_DATA:-../shared/data}/eeg
@@ -68,6 +69,21 @@ stage_artifacts() {  # train on class-confounded blinks, test on clean sessions 
     --out $R/artifacts_to_clean_ica --title "train confounded -> test clean, ICA on the training data"
 }
 
+stage_loso_stack() {  # round 2 (issue 3): baselines inside the stack, stacking folds of whole subjects
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --step 75 --set ensemble.epochs=5 --set ensemble.cv=3 --set ensemble.stack_cv=subject \
+    --set 'ensemble.members=["lstm","cnn","rf","ts","csp"]' --sweep none --tsne-points 1500 \
+    --out $R/eegmmidb49_loso5_stack_subject \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, stacked by subject"
+}
+stage_loso_epoch() {  # whole-trial epochs (one 4 s window per trial): a trial score, not per window
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 --models ensemble,csp_lda,ts_lr --set ensemble.cv=3 \
+    --set ensemble.stack_cv=subject --set 'ensemble.members=["rf","ts","csp"]' --sweep none \
+    --tsne-points 0 --out $R/eegmmidb49_loso5_trial_epochs \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs"
+}
+
 stages=("$@")
-[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all)
+[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch)
 for s in "${stages[@]}"; do echo "=== stage $s $(date -u +%H:%M:%S)"; "stage_$s"; done

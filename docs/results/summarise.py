@@ -1,6 +1,9 @@
 """Markdown tables of every docs/results/*/results.json (for docs/evaluation.md).
 
 Usage: .venv/bin/python docs/results/summarise.py [RUN...]
+       .venv/bin/python docs/results/summarise.py --paired RUN MODEL_A MODEL_B
+(--paired: per-subject window accuracy of two models of one run, their mean difference, how
+many subjects each wins, and the Wilcoxon signed-rank p-value over subjects)
 """
 import json
 import sys
@@ -47,7 +50,25 @@ def sweep_table(run: Path) -> str:
     return f"Window sweep of {run.name} (accuracy, single-window p50 latency):\n\n" + "\n".join(rows) + "\n"
 
 
+def paired(run: Path, a: str, b: str) -> str:
+    from scipy.stats import wilcoxon
+
+    r = json.loads((run / "results.json").read_text())
+    sa, sb = r["models"][a]["per_subject"], r["models"][b]["per_subject"]
+    subjects = sorted(sa)
+    d = [sa[s] - sb[s] for s in subjects]
+    p = wilcoxon([sa[s] for s in subjects], [sb[s] for s in subjects]).pvalue
+    wins, losses = sum(x > 0 for x in d), sum(x < 0 for x in d)
+    reach = sum(sa[s] >= 0.7 for s in subjects)
+    return (f"{run.name}: {a} - {b} per subject {sum(d) / len(d):+.4f} (window accuracy), "
+            f"{a} better on {wins}, worse on {losses} of {len(d)} subjects, Wilcoxon p = {p:.3f}; "
+            f"{reach} subjects reach >= 0.70 with {a}")
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--paired"]:
+        print(paired(HERE / sys.argv[2], sys.argv[3], sys.argv[4]))
+        raise SystemExit(0)
     runs = [HERE / a for a in sys.argv[1:]] or sorted(p.parent for p in HERE.glob("*/results.json"))
     for run in runs:
         print(table(run))

@@ -3,6 +3,8 @@
  * time, pulse widths, the status LED and the EEPROM calibration. */
 #include <Arduino.h>
 #include <avr/eeprom.h>
+#include <avr/interrupt.h>
+#include <avr/sleep.h>
 
 #include "BraveServo.h"
 #include "brave_arm.h"
@@ -53,7 +55,42 @@ static void apply_outputs() {
     }
 }
 
+/* Nothing to do until the next interrupt (a received byte, the 1 ms tick, a servo edge, a
+ * transmitted byte): idle sleep, every peripheral keeps running. The check and the sleep are
+ * atomic (the instruction after sei always runs), so a byte that arrives during the check wakes
+ * the CPU at once instead of waiting for the next tick. On the real board this only saves
+ * power; in the simulator a sleeping CPU costs no host time, so the simulated board runs many
+ * times faster than real time and keeps up with the wall clock on a busy host. */
+static void idle_until_interrupt() {
+    set_sleep_mode(SLEEP_MODE_IDLE);
+    cli();
+    if (Serial.available() == 0) {
+        sleep_enable();
+        sei();
+        sleep_cpu();
+        sleep_disable();
+    }
+    sei();
+}
+
+/* The Arduino core starts Timers 2 (and 3..5 on the Mega) for analogWrite, which this sketch
+ * never uses (Timer0 keeps millis, Timer1 the servo pulses): stopped, they neither draw power nor,
+ * in the simulator, wake the simulated CPU every few cycles. */
+static void stop_unused_timers() {
+    TCCR2B = 0;
+#if defined(TCCR3B)
+    TCCR3B = 0;
+#endif
+#if defined(TCCR4B)
+    TCCR4B = 0;
+#endif
+#if defined(TCCR5B)
+    TCCR5B = 0;
+#endif
+}
+
 void setup() {
+    stop_unused_timers();
     uint8_t image[BRAVE_CAL_IMAGE_SIZE];
     eeprom_read_block(image, (const void *)CAL_EEPROM_ADDR, sizeof image);
     brave_arm_init(&arm, BRAVE_BOARD, image, millis());
@@ -78,4 +115,5 @@ void loop() {
         eeprom_update_block(image, (void *)CAL_EEPROM_ADDR, sizeof image);
         arm.cal_dirty = 0;
     }
+    idle_until_interrupt();
 }

@@ -193,7 +193,7 @@ static size_t set_targets(brave_arm_t *arm, uint8_t seq, const uint8_t *body, ui
     if (!(arm->flags & BRAVE_FLAG_ESTOP)) {
         arm->clamped = 0;
         for (uint8_t i = 0; i < BRAVE_N_SERVOS; i++) {
-            int16_t t = brave_get_i16(body + 2 * i);
+            int16_t t = brave_target_from_wire(brave_get_u11(body, i));
             if (t < arm->cal[i].min || t > arm->cal[i].max) {
                 t = t < arm->cal[i].min ? arm->cal[i].min : arm->cal[i].max;
                 arm->out_of_range++;
@@ -232,7 +232,7 @@ static size_t handle(brave_arm_t *arm, const uint8_t *p, int n, uint32_t now_ms,
             return nack(seq, type, BRAVE_NACK_LENGTH, out);
         return brave_frame_build(BRAVE_MSG_PONG, seq, body, len, out);
     case BRAVE_MSG_SET_TARGETS:
-        if (len != 2 * BRAVE_N_SERVOS)
+        if (len != BRAVE_U11_BYTES(BRAVE_N_SERVOS))
             return nack(seq, type, BRAVE_NACK_LENGTH, out);
         if (!linked)
             return nack(seq, type, BRAVE_NACK_NOT_LINKED, out);

@@ -10,7 +10,7 @@
 extern "C" {
 #endif
 
-#define BRAVE_PROTO_VERSION 2
+#define BRAVE_PROTO_VERSION 3
 #define BRAVE_FW_MAJOR 1
 #define BRAVE_FW_MINOR 0
 #define BRAVE_N_SERVOS 7
@@ -28,7 +28,7 @@ extern "C" {
 enum {
     BRAVE_MSG_HELLO = 0x01,       /* [host protocol version u8] -> VERSION */
     BRAVE_MSG_PING = 0x02,        /* [0..16 bytes] -> PONG (echo) */
-    BRAVE_MSG_SET_TARGETS = 0x10, /* [7 x i16 tenths of a degree] -> TELEMETRY */
+    BRAVE_MSG_SET_TARGETS = 0x10, /* [7 x u11 tenths of a degree, 10 bytes; 0x7FF: below 0] -> TELEMETRY */
     BRAVE_MSG_ESTOP = 0x11,       /* [] -> TELEMETRY */
     BRAVE_MSG_RESUME = 0x12,      /* [] -> TELEMETRY */
     BRAVE_MSG_STATUS = 0x13,      /* [] -> STATUS */
@@ -39,7 +39,7 @@ enum {
 enum {
     BRAVE_MSG_VERSION = 0x81,   /* [proto, fw major, fw minor, board, n servos] */
     BRAVE_MSG_PONG = 0x82,
-    BRAVE_MSG_TELEMETRY = 0x90, /* [flags u8, applied 7 x i16, crc err, framing err, out of range: u8 each, wrapping] */
+    BRAVE_MSG_TELEMETRY = 0x90, /* [flags u8, applied 7 x u11 (10 bytes), crc err, framing err, out of range: u8 each, wrapping] */
     BRAVE_MSG_STATUS_REPLY = 0x91,
     BRAVE_MSG_CAL = 0xA0,       /* [servo u8, offset, min, max, park i16] */
     BRAVE_MSG_NACK = 0xFF,      /* [request type u8, code u8] */
@@ -121,6 +121,32 @@ static inline uint8_t brave_pack_u11(const int16_t *v, uint8_t n, uint8_t *out) 
     return k;
 }
 #define BRAVE_U11_BYTES(n) ((11 * (n) + 7) / 8)
+
+/* Value i of a brave_pack_u11 bit string (which holds at least i + 1 values). */
+static inline uint16_t brave_get_u11(const uint8_t *in, uint8_t i) {
+    uint16_t bit = (uint16_t)(11u * i);
+    uint8_t k = (uint8_t)(bit >> 3), s = (uint8_t)(bit & 7);
+    uint32_t acc = (uint32_t)in[k] | ((uint32_t)in[k + 1] << 8);
+    if (s > 5) /* the value reaches into a third byte */
+        acc |= (uint32_t)in[k + 2] << 16;
+    return (uint16_t)((acc >> s) & 0x7FF);
+}
+
+/* SET_TARGETS (protocol 3) packs its seven targets the same way: 10 bytes instead of 14, a
+ * 16-byte frame instead of 20. Targets 0..2046 go as they are, anything above as 2046 (beyond
+ * every limit all the same) and anything below 0 as BRAVE_TARGET_BELOW, which reads as -1:
+ * below every limit, so it is clamped and counted exactly as the value itself would be. */
+#define BRAVE_TARGET_BELOW 0x7FF
+#define BRAVE_TARGET_WIRE_MAX 2046
+static inline int16_t brave_target_from_wire(uint16_t w) {
+    return w == BRAVE_TARGET_BELOW ? -1 : (int16_t)w;
+}
+static inline uint8_t brave_pack_targets(const int16_t *t, uint8_t n, uint8_t *out) {
+    int16_t w[BRAVE_N_SERVOS];
+    for (uint8_t i = 0; i < n && i < BRAVE_N_SERVOS; i++)
+        w[i] = t[i] < 0 ? BRAVE_TARGET_BELOW : t[i] > BRAVE_TARGET_WIRE_MAX ? BRAVE_TARGET_WIRE_MAX : t[i];
+    return brave_pack_u11(w, n < BRAVE_N_SERVOS ? n : BRAVE_N_SERVOS, out);
+}
 
 #ifdef __cplusplus
 }

@@ -108,7 +108,7 @@ static size_t random_request(uint8_t *out) {
     size_t n;
     switch (type) {
     case BRAVE_MSG_HELLO: n = 1; body[0] = rnd() % 4 ? BRAVE_PROTO_VERSION : (uint8_t)rnd(); break;
-    case BRAVE_MSG_SET_TARGETS: n = 14; break;
+    case BRAVE_MSG_SET_TARGETS: n = rnd() % 8 ? BRAVE_U11_BYTES(7) : 14; break;
     case BRAVE_MSG_CAL_WRITE: n = 9; break;
     case BRAVE_MSG_CAL_READ: n = 1; break;
     default: n = rnd() % 4 ? 0 : rnd() % 18;
@@ -116,8 +116,11 @@ static size_t random_request(uint8_t *out) {
     if (type != BRAVE_MSG_HELLO)
         for (size_t i = 0; i < n; i++) body[i] = (uint8_t)rnd();
     if (type == BRAVE_MSG_CAL_WRITE || type == BRAVE_MSG_CAL_READ) body[0] = (uint8_t)(rnd() % 9);
-    if (type == BRAVE_MSG_SET_TARGETS && rnd() % 2)
-        for (size_t i = 0; i < 7; i++) brave_put_i16(body + 2 * i, (int16_t)(rnd() % 2000 - 100));
+    if (type == BRAVE_MSG_SET_TARGETS && n == BRAVE_U11_BYTES(7) && rnd() % 2) {
+        int16_t t[7];
+        for (size_t i = 0; i < 7; i++) t[i] = (int16_t)(rnd() % 2300 - 150);
+        brave_pack_targets(t, 7, body);
+    }
     return brave_frame_build(type, (uint8_t)rnd(), body, n, out);
 }
 

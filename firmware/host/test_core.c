@@ -41,9 +41,9 @@ static int request(brave_arm_t *arm, uint8_t type, uint8_t seq, const uint8_t *b
 }
 
 static void set_targets(brave_arm_t *arm, const int16_t t[7], uint8_t seq, uint32_t now) {
-    uint8_t body[14];
-    for (int i = 0; i < 7; i++) brave_put_i16(body + 2 * i, t[i]);
-    request(arm, BRAVE_MSG_SET_TARGETS, seq, body, 14, now);
+    uint8_t body[BRAVE_U11_BYTES(7)];
+    CHECK(brave_pack_targets(t, 7, body) == sizeof body);
+    request(arm, BRAVE_MSG_SET_TARGETS, seq, body, sizeof body, now);
 }
 
 static void link_up(brave_arm_t *arm, uint32_t now) {
@@ -151,9 +151,11 @@ static void test_corruption_never_moves(void) {
     brave_arm_t arm;
     brave_arm_init(&arm, BRAVE_BOARD_HOST, NULL, 0);
     link_up(&arm, 0);
-    uint8_t body[14], frame[BRAVE_MAX_FRAME], out[BRAVE_MAX_FRAME];
-    for (int i = 0; i < 7; i++) brave_put_i16(body + 2 * i, 1200);
-    size_t len = brave_frame_build(BRAVE_MSG_SET_TARGETS, 7, body, 14, frame);
+    uint8_t body[BRAVE_U11_BYTES(7)], frame[BRAVE_MAX_FRAME], out[BRAVE_MAX_FRAME];
+    const int16_t t[7] = {1200, 1200, 1200, 1200, 1200, 1200, 1200};
+    brave_pack_targets(t, 7, body);
+    size_t len = brave_frame_build(BRAVE_MSG_SET_TARGETS, 7, body, sizeof body, frame);
+    CHECK(len == 16); /* protocol 3: 16 bytes on the wire */
     for (size_t pos = 0; pos + 1 < len; pos++) {
         for (int bit = 0; bit < 8; bit++) {
             uint8_t bad[BRAVE_MAX_FRAME];
@@ -219,11 +221,37 @@ static void test_pack_u11(void) {
         CHECK(x == (uint32_t)want[i]);
     }
     CHECK((out[9] >> 5) == 0); /* the three spare bits stay zero */
+    for (uint8_t i = 0; i < 7; i++) CHECK(brave_get_u11(out, i) == (uint16_t)want[i]);
+}
+
+/* SET_TARGETS (protocol 3): packed targets; one below 0 is clamped and counted like any other
+ * out-of-range one, one above 2046 too. */
+static void test_packed_targets(void) {
+    const int16_t t[7] = {-300, 2500, 0, 2046, 1750, -1, 900};
+    uint8_t body[BRAVE_U11_BYTES(7)];
+    CHECK(brave_pack_targets(t, 7, body) == 10);
+    CHECK(brave_target_from_wire(brave_get_u11(body, 0)) == -1);
+    CHECK(brave_target_from_wire(brave_get_u11(body, 1)) == 2046);
+    CHECK(brave_target_from_wire(brave_get_u11(body, 3)) == 2046);
+    CHECK(brave_target_from_wire(brave_get_u11(body, 6)) == 900);
+    brave_arm_t arm;
+    brave_arm_init(&arm, BRAVE_BOARD_HOST, NULL, 0);
+    link_up(&arm, 0);
+    set_targets(&arm, t, 3, 0);
+    CHECK(reply[0] == BRAVE_MSG_TELEMETRY && (reply[2] & BRAVE_FLAG_CLAMPED));
+    /* base -300 -> 0 is inside base's 0..1800 after clamping: still counted (below 0 is below min) */
+    CHECK(arm.target[0] == 0 && arm.target[1] == 1600 && arm.target[2] == 50 && arm.target[3] == 1750);
+    CHECK(arm.target[4] == 1750 && arm.target[5] == 50 && arm.target[6] == 900);
+    CHECK(arm.out_of_range == 5);
+    uint8_t old_body[14] = {0}; /* a protocol-2 body (7 x i16) is refused, not misread */
+    request(&arm, BRAVE_MSG_SET_TARGETS, 4, old_body, sizeof old_body, 0);
+    CHECK(reply[0] == BRAVE_MSG_NACK && reply[3] == BRAVE_NACK_LENGTH);
 }
 
 int main(void) {
     test_crc_and_cobs();
     test_pack_u11();
+    test_packed_targets();
     test_handshake_required();
     test_slew_and_limits();
     test_watchdog_holds_then_parks();

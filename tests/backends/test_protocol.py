@@ -1,5 +1,4 @@
 """The wire protocol's host side: framing round trips, corruption, resynchronisation, messages."""
-import struct
 
 import numpy as np
 import pytest
@@ -86,9 +85,17 @@ def test_telemetry_is_twenty_bytes_on_the_wire():
 
 @given(st.lists(st.integers(-32768, 32767), min_size=7, max_size=7), st.integers(0, 255))
 def test_set_targets_layout(values, seq):
-    frame = p.decode_frame(p.set_targets(seq, values)[:-1])
+    """Protocol 3: seven 11-bit targets; in-range ones exact, below 0 as -1, above as 2046."""
+    wire = p.set_targets(seq, values)
+    assert len(wire) == 16
+    frame = p.decode_frame(wire[:-1])
     assert frame.type == p.SET_TARGETS and frame.seq == seq
-    assert list(struct.unpack("<7h", frame.body)) == values
+    assert list(p.parse_set_targets(frame.body)) == [-1 if v < 0 else min(v, 2046) for v in values]
+
+
+@given(st.lists(st.integers(0, 1800), min_size=7, max_size=7))
+def test_set_targets_carries_every_servo_angle_exactly(values):
+    assert list(p.parse_set_targets(p.decode_frame(p.set_targets(1, values)[:-1]).body)) == values
 
 
 def test_reply_parsing():

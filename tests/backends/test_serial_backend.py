@@ -84,6 +84,17 @@ def test_faults_are_counted_in_stats(board):
         assert stats["rtt_ms"]["p50"] > 0 and stats["board"] == "uno"
 
 
+def test_a_late_reply_to_an_earlier_request_is_dropped(board):
+    """Every reply echoes its request's seq: one left over from an earlier request is counted
+    and skipped, never taken for the answer to the current one."""
+    with SerialBackend(board.port) as arm:
+        run_for(arm, np.zeros(7), 0.05)
+        before = arm.stats()["stale_replies"]
+        arm._serial.write(p.set_targets((arm._seq + 100) & 0xFF, [900] * 7))   # its TELEMETRY comes first
+        assert arm.ping(b"after")
+        assert arm.stats()["stale_replies"] == before + 1
+
+
 def test_keepalive_prevents_the_watchdog(board):
     with SerialBackend(board.port, keepalive_s=0.1) as arm:
         arm.command(np.zeros(7))

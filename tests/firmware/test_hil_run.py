@@ -1,8 +1,8 @@
 """Hardware in the loop: the whole controller (`run_episode`, as `brave run` calls it) driving
 the compiled firmware in simavr through SerialBackend, with the MuJoCo twin as a shadow.
 
-Until brave_sim/loop.py builds the serial back-end with its shadow twin itself (see
-docs/firmware.md, "Running the loop on the arm"), `with_shadow` wraps the loop's factory.
+`with_shadow` wraps the loop's own factory (which gives the serial back-end its shadow twin
+too) to record every command and to choose what `read()` observes.
 """
 import json
 import threading
@@ -91,6 +91,41 @@ def test_missing_port_exits_2_with_one_sentence(capsys):
     assert main(["run", str(SMOKE), "--backend", "serial", "--port", "/dev/brave-nowhere", "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "does not exist" in err
+
+
+def test_busy_port_exits_2_with_one_sentence(mega, capsys):
+    holder = SerialBackend(mega.port)
+    try:
+        assert main(["run", str(SMOKE), "--backend", "serial", "--port", mega.port, "--quiet"]) == 2
+    finally:
+        holder.close()
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "is busy" in err
+
+
+def test_line_faults_are_counted_in_summary_json(mega, monkeypatch, tmp_path):
+    """Garbage, a corrupted frame and an out-of-range target during a run reach summary.json."""
+    sent = [0]
+    command = SerialBackend.command
+
+    def faulty_command(self, targets):
+        sent[0] += 1
+        if sent[0] == 20:
+            self._serial.write(b"\x01\x02\x03\x00" + bytes(range(1, 40)) + b"\x00")  # garbage
+            bad = bytearray(p.set_targets(7, [900] * 7))
+            bad[4] ^= 0x10
+            self._serial.write(bytes(bad))                                       # a CRC error
+            targets = np.array(targets, float)
+            targets[1] = 2.0                                 # elbow beyond the firmware limit
+        return command(self, targets)
+
+    monkeypatch.setattr(SerialBackend, "command", faulty_command)
+    scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=2.0)
+    loop.run_episode(scenario, tmp_path, seed=2, backend="serial", port=mega.port)
+    link = json.loads((tmp_path / "summary.json").read_text())["arm_link"]
+    assert sent[0] > 20
+    assert link["fw_framing_errors"] >= 2 and link["fw_crc_errors"] >= 1 and link["fw_out_of_range"] >= 1
+    assert link["host_crc_errors"] == 0 and link["timeouts"] == 0 and link["acks"] >= sent[0] - 2
 
 
 def test_unplugged_mid_run_the_loop_carries_on_and_reconnects(with_shadow, tmp_path, firmware_built):

@@ -163,3 +163,64 @@ def test_user_holds_imagery_at_least_min_imagery_s():
         intents.append(user.act(t))
     held = next(i for i, v in enumerate(intents) if v != "right")
     assert held == 28  # 2.0 s / 0.07 s: longer than the 0.97 s of travel it planned
+
+
+# ---------------------------------------------------------------- the trained user
+class Channel(Ear):
+    """An ear that reports when the word ends (0.5 s), as a voice channel does."""
+
+    def say(self, word, t):
+        super().say(word, t)
+        return t + 0.5
+
+
+def _run_user(settings, positions_of, mode_of, until=6.0, dt=1 / 15, phase=0):
+    ear = Channel()
+    user = SimulatedUser(PLAN, ear, settings, rng=np.random.default_rng(0))
+    user.phase_index = phase
+    intents = []
+    for k in range(int(until / dt)):
+        t = k * dt
+        user.observe(Observation(t, positions_of(t), mode_of(t), False))
+        intents.append(user.act(t))
+    return user, ear, intents
+
+
+def test_trained_user_calls_grip_in_the_active_mode_without_switching():
+    at_reach = np.array([0.5, 1.0, 0, 0, 0, 0, 0])
+    settings = UserSettings(use_poses=True, pose_without_mode=True, perception_noise_rad=0.0)
+    user, ear, _ = _run_user(settings, lambda t: at_reach, lambda t: "elbow", phase=1)
+    words = [w for w, _ in ear.words]
+    assert "grip" in words and "fingers" not in words and "hand" not in words
+
+
+def test_coarse_travel_by_voice_one_nudge_at_a_time_with_the_chosen_words():
+    far = np.array([0.0, 0, 0, 0, 0, 0, 0])  # base target 0.5, K_h 0.2: voice
+    settings = UserSettings(coarse_by_voice=True, nudge_step_rad=0.2, nudge_plus="right",
+                            nudge_minus="left", drive_speed_rad_s=0.3, perception_noise_rad=0.0)
+    user, ear, intents = _run_user(settings, lambda t: far, lambda t: "base", until=4.0)
+    words = [w for w, _ in ear.words]
+    assert words and set(words) == {"right"}
+    # one at a time: the next nudge only once the last could have been seen landing
+    gaps = np.diff([t for _, t in ear.words])
+    assert np.all(gaps >= 0.5 + settings.expect_latency_s)
+    assert set(intents) == {"idle"}  # imagery rests while the voice does the coarse travel
+
+
+def test_with_ka_zero_the_user_does_not_imagine():
+    near = np.array([0.45, 0, 0, 0, 0, 0, 0])  # 0.05 rad short of the base target
+    settings = UserSettings(drive_speed_rad_s=0.0, perception_noise_rad=0.0, nudge_plus="right")
+    _, ear, intents = _run_user(settings, lambda t: near, lambda t: "base", until=3.0)
+    assert set(intents) == {"idle"} and ear.words and ear.words[0][0] == "right"
+
+
+def test_user_goes_back_after_a_switch_when_an_earlier_joint_drifted():
+    drifted = np.array([0.3, 0.0, 0, 0, 0, 0, 0])  # base 0.2 rad off its target
+    settings = UserSettings(recheck_on_switch=True, perception_noise_rad=0.0)
+    ear = Channel()
+    user = SimulatedUser(PLAN, ear, settings, rng=np.random.default_rng(0))
+    user.phase_index = 1  # reaching, just switched to the elbow
+    for k in range(20):
+        user.observe(Observation(k / 15, drifted, "elbow", False))
+        user.act(k / 15)
+    assert user.phase == "turn" and ("base", ) == tuple(w for w, _ in ear.words[:1])

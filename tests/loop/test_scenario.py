@@ -49,7 +49,7 @@ def test_unknown_section_is_named(tmp_path):
 def test_out_of_range_value_names_the_key(tmp_path, capsys):
     code, err = run_cli(capsys, write(tmp_path, "[control]\nka = -0.5\n"))
     assert code == 2 and len(err) == 1
-    assert "'control.ka'" in err[0] and "greater than 0" in err[0]
+    assert "'control.ka'" in err[0] and "greater than or equal to 0" in err[0]
 
 
 def test_wrong_type_names_the_key(tmp_path):
@@ -116,3 +116,27 @@ def test_scenario_from_dict_validates_and_names_the_origin():
         scenario_from_dict({"bogus": 1}, "from a dict")
     with pytest.raises(BraveError, match="reject_after"):
         scenario_from_dict({"user": {"reject_after": 5, "reject_memory": 4}}, "test")
+
+
+def test_measured_voice_needs_an_existing_evaluation_file(tmp_path):
+    from brave_sim.scenario import scenario_from_dict
+
+    with pytest.raises(BraveError, match="eval_file"):
+        scenario_from_dict({"voice": {"kind": "measured"}}, "test")
+    path = tmp_path / "s.toml"
+    path.write_text('[voice]\nkind = "measured"\neval_file = "nope.json"\n')
+    with pytest.raises(BraveError, match="^s.toml: voice.eval_file file .*nope.json does not exist"):
+        load_scenario(path)
+
+
+def test_sweep_scenarios_use_the_measured_voice_rates():
+    for name in ("sweep_ci", "sweep_simulated", "sweep_synthetic", "sweep_replay"):
+        scenario = load_scenario(SCENARIOS / f"{name}.toml")
+        assert scenario.voice.kind == "measured", name
+        assert scenario.resolve(scenario.voice.eval_file).is_file()
+
+
+def test_ka_zero_is_voice_alone_and_negative_gains_are_refused():
+    assert Scenario().with_overrides(ka=0.0).control.ka == 0.0
+    with pytest.raises(BraveError, match="'control.ka'"):
+        Scenario().with_overrides(ka=-0.01)

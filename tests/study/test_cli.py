@@ -8,7 +8,7 @@ CI = "scenarios/sweep_ci.toml"
 
 @pytest.mark.parametrize("argv, words", [
     (["--ka", "0.03:0.05"], "range"),
-    (["--ka", "0,0.05"], "ka"),              # K_a must be > 0 in a scenario
+    (["--ka=-0.01,0.05"], "ka"),             # K_a must be >= 0 (0 = voice alone)
     (["--kh", "0.01,x"], "kh"),
     (["--subjects", "3-1"], "subjects"),
     (["--subjects", "300"], "subject"),      # beyond the scenario's range

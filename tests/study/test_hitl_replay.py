@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from brave_sim.study.hitl_replay import replay_decisions
 
@@ -15,17 +16,41 @@ def test_without_corrections_executed_is_the_decoded_action():
     assert out.correct_with_hitl.tolist() == [True, False, True]
 
 
-def test_rejection_cancels_the_last_step_and_vetoes_its_label():
+def test_rejection_cancels_the_whole_action_and_vetoes_its_label():
     events = [dec(0.0, "right", "idle"), dec(0.1, "right", "idle"),
               {"event": "correction", "t": 0.15, "decoded": "right", "accepted": False},
               dec(0.2, "right", "idle"),   # vetoed: same label as the rejected one
               dec(0.3, "idle", "idle"),    # decoder changed its mind: veto lifted
               dec(0.4, "right", "idle")]   # moves again
     out = replay_decisions(events, ka=0.03, kh=0.05)
-    # only the last step before "no" is undone (HITLController keeps one step to undo)
-    assert out.executed.tolist() == [1, 0, 0, 0, 1]
-    assert out.cancelled.tolist() == [False, True, True, False, False]
-    assert out.correct_with_hitl.sum() == 3 and out.correct_without_hitl.sum() == 1
+    # a log without undone_t: the whole run of "right" is undone, as HITLController does
+    assert out.executed.tolist() == [0, 0, 0, 0, 1]
+    assert out.cancelled.tolist() == [True, True, True, False, False]
+    assert out.correct_with_hitl.sum() == 4 and out.correct_without_hitl.sum() == 1
+
+
+def test_rejection_cancels_the_decisions_the_controller_names():
+    events = [dec(0.0, "left", "idle"), dec(0.1, "right", "idle"), dec(0.2, "right", "idle"),
+              {"event": "correction", "t": 0.25, "decoded": "right", "accepted": False,
+               "undone_t": [0.1]}]
+    out = replay_decisions(events, ka=0.03, kh=0.05)
+    assert out.executed.tolist() == [-1, 0, 1]
+
+
+def test_replay_matches_the_loops_own_count(tmp_path):
+    """The study's replay of events.jsonl gives the loop's accuracy_with_hitl (the reference)."""
+    from brave_sim.loop import run_episode
+    from brave_sim.scenario import load_scenario
+    from brave_sim.study.episode import read_events
+
+    scenario = load_scenario("scenarios/sweep_ci.toml")
+    summary = run_episode(scenario, tmp_path, seed=3, ka=0.04, kh=0.05, decoder__accuracy=0.6,
+                          task__timeout_s=20.0, record__arm_events_hz=0)
+    assert summary["rejections"] >= 1  # the case that used to differ
+    out = replay_decisions(read_events(tmp_path / "events.jsonl"), 0.04, 0.05)
+    assert len(out) == summary["decisions"]
+    assert out.correct_with_hitl.mean() == pytest.approx(summary["accuracy_with_hitl"], abs=1e-6)
+    assert int(out.cancelled.sum()) >= summary["cancelled_decisions"]
 
 
 def test_nudges_count_with_kh_and_define_what_the_user_wanted():

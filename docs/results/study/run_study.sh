@@ -1,39 +1,65 @@
 #!/usr/bin/env bash
-# Re-run the study behind docs/study.md: three sweeps, outputs copied into docs/results/study/<name>/.
-# Runs on local Ray (one worker per core); a few minutes (simulated decoder) to ~20 min (real
-# decoder) each on a 2-core machine.
+# Re-run the study behind docs/study.md: the sweeps, outputs copied into docs/results/study/<name>/.
+# Runs on local Ray (one worker per core); a few minutes (decoder model) to ~10 min (real decoder)
+# each on a 2-core machine. Gains of the confirmation runs (fresh seeds / voice alone) are the
+# best cell of the decoder-model grid: BEST_KA, BEST_KH. The synthetic and replay grids hold
+# K_a = 0 (voice alone) themselves.
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 export MUJOCO_GL=${MUJOCO_GL:-egl} RAY_USAGE_STATS_ENABLED=0
 BRAVE=${BRAVE:-.venv/bin/brave}
 OUT=${OUT:-runs/study}
+WORKERS=${WORKERS:-2}
 which=${1:-all}
 
 run() {  # name, scenario, extra args...
   local name=$1 scenario=$2; shift 2
-  $BRAVE sweep "$scenario" --out "$OUT/$name" --keep-episodes "$@"
+  nice -n 10 $BRAVE sweep "$scenario" --out "$OUT/$name" --keep-episodes --workers "$WORKERS" "$@"
   mkdir -p "docs/results/study/$name"
   # the loop's own count of the HITL gain (whole-action cancellation), per gain pair
   .venv/bin/python docs/results/study/online_gap/hitl_gain.py "$OUT/$name/episodes" \
       > "docs/results/study/$name/hitl_gain_loop.json"
+  # where the joint travel came from: the decoder (K_a a) or the voice nudges (K_h H)
+  .venv/bin/python docs/results/study/decoder_share.py "$OUT/$name/episodes" \
+      > "docs/results/study/$name/decoder_share.json"
   cp "$OUT/$name"/{sweep.csv,summary.json,heatmap_success.png,heatmap_time.png,hitl_accuracy.png} \
      "docs/results/study/$name/"
   [ -f "$OUT/$name/heatmap_success_any_time.png" ] && cp "$OUT/$name/heatmap_success_any_time.png" "docs/results/study/$name/"
+  return 0
 }
 
 if [[ $which == all || $which == simulated ]]; then
-  run simulated scenarios/sweep_simulated.toml --workers 2
-  run simulated_best scenarios/sweep_simulated.toml --ka 0.02,0.04 --kh 0.0,0.08 --seeds 25 \
-      --base-seed 100 --workers 2
+  run simulated scenarios/sweep_simulated.toml
+  # the same user, told to travel coarsely by voice (what it does with the real decoder)
+  run simulated_coarse scenarios/sweep_simulated.toml --ka 0.02,0.04 --kh 0.2,0.3 \
+      --set user__coarse_by_voice=true
+fi
+if [[ $which == all || $which == simulated_best ]]; then
+  # 25 fresh seeds (the grid used seeds 0-9): the best cell and voice alone (K_a = 0) at its K_h
+  run simulated_best scenarios/sweep_simulated.toml --ka "0,${BEST_KA:-0.01},0.02" --kh "${BEST_KH:-0.08}" \
+      --seeds 25 --base-seed 100
 fi
 if [[ $which == all || $which == synthetic ]]; then
-  run synthetic scenarios/sweep_synthetic.toml --seeds 1 --workers 2
-  run synthetic_adapt scenarios/sweep_synthetic.toml --ka 0.04 --kh 0.08 --seeds 1 \
-      --set decoder__adapt=true --workers 2
+  # the grid holds K_a = 0 (voice alone) next to the decoder's gains
+  run synthetic scenarios/sweep_synthetic.toml --seeds 1
+fi
+if [[ $which == all || $which == voice_alone ]]; then
+  # voice alone (K_a = 0): the EEG and the decoder move nothing, so the subject does not matter
+  # and only the seed (object placement, voice draws) does: 25 fresh seeds, one subject
+  run voice_alone scenarios/sweep_synthetic.toml --ka 0 --kh 0.08,0.12,0.2 --seeds 25 --base-seed 100 \
+      --subjects 0
+fi
+if [[ $which == all || $which == synthetic_best ]]; then
+  # the best decoder cells of the synthetic grid again, 3 fresh seeds per subject
+  run synthetic_best scenarios/sweep_synthetic.toml --ka 0.01,0.02 --kh 0.12 --seeds 3 --base-seed 100
 fi
 if [[ $which == all || $which == replay ]]; then
   [ -d runs/study_bundles/S006 ] || .venv/bin/python docs/results/study/make_replay_bundles.py \
       --subjects S002,S003,S004,S005,S006 --out runs/study_bundles
-  run replay scenarios/sweep_replay.toml --workers 2
+  run replay scenarios/sweep_replay.toml
   cp runs/study_bundles/offline_scores.json docs/results/study/replay/bundle_offline_scores.json
+fi
+if [[ $which == all || $which == replay_best ]]; then
+  # the best decoder cells of the replay grid again, 4 fresh seeds per subject
+  run replay_best scenarios/sweep_replay.toml --ka 0.01,0.02 --kh 0.12 --seeds 4 --base-seed 100
 fi

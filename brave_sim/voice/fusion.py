@@ -1,0 +1,190 @@
+"""The `fusion` back-end: the keyword spotter's probabilities and pocketsphinx's acoustic scores,
+weighed by a small classifier trained on voices neither had been tuned on.
+
+For every command word w of the network, `candidate_features` describes the evidence that w was
+said (its softmax, the best rival's, the network's `_unknown_`/`_silence_` mass; pocketsphinx's
+score of w relative to the best word and to the phone loop, whether the garbage grammar lets
+another English word win). Two logistic regressions with weights shared by all words (so they also apply to words with
+no real recordings): a ranker picks the most likely word, a verifier gives P(that word is right);
+the recogniser accepts it when P >= the threshold chosen on cross-validated non-test speakers.
+Both are stored as plain numbers in JSON (no pickle).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from brave_sim.errors import BraveError
+from brave_sim.voice.dataset import SILENCE, UNKNOWN
+from brave_sim.voice.features import fit_to_clip, log_mel
+from brave_sim.voice.sphinx_scores import SphinxEvidence, SphinxScorer
+
+FUSION_DIR = Path(__file__).resolve().parent / "models" / "fusion"
+#: relative pocketsphinx scores (per frame) are clipped to this range
+GAP_FLOOR = -40.0
+
+FEATURE_NAMES = (
+    "kws_logp", "kws_logp_rival", "kws_logp_unknown", "kws_logp_silence", "kws_is_top",
+    "ps_rel_score", "ps_missing", "ps_is_best", "ps_best_posterior", "ps_garbage_says_word",
+    "ps_garbage_wins", "ps_garbage_posterior", "ps_word_vs_phones", "ps_best_vs_phones",
+    "ps_garbage_vs_vocab", "ps_phones_per_frame", "duration_s",
+)
+
+
+def candidate_features(proba: np.ndarray, classes: list[str], ev: SphinxEvidence) -> tuple[list[str], np.ndarray]:
+    """(words, (n_words, len(FEATURE_NAMES)) features): the evidence for each word in turn."""
+    words = [c for c in classes if c not in (UNKNOWN, SILENCE)]
+    p = np.clip(np.asarray(proba, np.float64), 1e-6, 1.0)
+    idx = [classes.index(w) for w in words]
+    pw = p[idx]
+    top = int(np.argmax(pw))
+    best_ps = max(ev.word_scores.values()) if ev.word_scores else None
+    garbage_wins = ev.garbage_best is not None and ev.garbage_best not in words
+    best_vs_phones = np.clip(ev.vocab_score - ev.phone_score, GAP_FLOOR, -GAP_FLOOR) if np.isfinite(ev.vocab_score) else GAP_FLOOR
+    garbage_vs_vocab = (np.clip(ev.garbage_score - ev.vocab_score, GAP_FLOOR, -GAP_FLOOR)
+                        if np.isfinite(ev.garbage_score) and np.isfinite(ev.vocab_score) else 0.0)
+    rows = []
+    for j, w in enumerate(words):
+        rival = np.max(np.delete(pw, j))
+        s = ev.word_scores.get(w)
+        rel = GAP_FLOOR if s is None or best_ps is None else max(GAP_FLOOR, s - best_ps)
+        vs_phones = GAP_FLOOR if s is None or not np.isfinite(ev.phone_score) else float(
+            np.clip(s - ev.phone_score, GAP_FLOOR, -GAP_FLOOR))
+        is_best = float(ev.vocab_best == w)
+        rows.append([
+            np.log(pw[j]), np.log(rival), np.log(p[classes.index(UNKNOWN)]), np.log(p[classes.index(SILENCE)]),
+            float(j == top), rel, float(s is None), is_best, is_best * ev.vocab_posterior,
+            float(ev.garbage_best == w), float(garbage_wins), float(garbage_wins) * ev.garbage_posterior,
+            vs_phones, best_vs_phones, garbage_vs_vocab, ev.n_phones / max(1, ev.n_frames) * 10.0,
+            ev.n_frames / 100.0,
+        ])
+    return words, np.asarray(rows, np.float64)
+
+
+class LogisticModel:
+    """Logistic regression over standardised features, stored as plain numbers."""
+
+    def __init__(self, mean, scale, coef, intercept):
+        self.mean = np.asarray(mean, np.float64)
+        self.scale = np.asarray(scale, np.float64)
+        self.coef = np.asarray(coef, np.float64)
+        self.intercept = float(intercept)
+
+    def probability(self, features: np.ndarray) -> np.ndarray:
+        z = ((features - self.mean) / self.scale) @ self.coef + self.intercept
+        return 1.0 / (1.0 + np.exp(-np.clip(z, -50, 50)))
+
+    def to_dict(self) -> dict:
+        return {"mean": self.mean.tolist(), "scale": self.scale.tolist(), "coef": self.coef.tolist(),
+                "intercept": self.intercept}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "LogisticModel":
+        return cls(d["mean"], d["scale"], d["coef"], d["intercept"])
+
+
+def _logit(p: np.ndarray) -> np.ndarray:
+    p = np.clip(p, 1e-6, 1 - 1e-6)
+    return np.log(p / (1 - p))
+
+
+class FusionModel:
+    """Two logistic regressions with weights shared by all words, and the accept threshold.
+
+    `ranker`: P(candidate word was said) from its features, to pick the best word of an utterance;
+    `verifier`: P(that best word is right) from the best word's features and the ranker's logit,
+    trained on the best candidates only, so it learns rejection (other speech, noise, misheard)."""
+
+    def __init__(self, ranker: LogisticModel, verifier: LogisticModel, threshold: float,
+                 feature_names=FEATURE_NAMES):
+        self.ranker = ranker
+        self.verifier = verifier
+        self.threshold = float(threshold)
+        self.feature_names = tuple(feature_names)
+
+    @staticmethod
+    def verifier_features(features: np.ndarray, rank_p: np.ndarray) -> np.ndarray:
+        return np.column_stack([features, _logit(rank_p)])
+
+    def best(self, features: np.ndarray) -> tuple[int, float]:
+        """(index of the best candidate, P(it is right)) for one utterance's candidate rows."""
+        rank_p = self.ranker.probability(features)
+        j = int(np.argmax(rank_p))
+        v = self.verifier.probability(self.verifier_features(features[j:j + 1], rank_p[j:j + 1]))
+        return j, float(v[0])
+
+    def to_dict(self) -> dict:
+        return {"feature_names": list(self.feature_names), "ranker": self.ranker.to_dict(),
+                "verifier": self.verifier.to_dict(), "threshold": self.threshold}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FusionModel":
+        if tuple(d["feature_names"]) != FEATURE_NAMES:
+            raise BraveError("the fusion model was trained on other features; retrain it "
+                             "(python -m brave_sim.voice.train_fusion).")
+        return cls(LogisticModel.from_dict(d["ranker"]), LogisticModel.from_dict(d["verifier"]),
+                   d["threshold"], d["feature_names"])
+
+
+def _check_hashes(model_dir: Path, meta: dict) -> None:
+    for name, want in meta.get("sha256", {}).items():
+        got = hashlib.sha256((model_dir / name).read_bytes()).hexdigest()
+        if got != want:
+            raise BraveError(f"{model_dir / name} does not match the hash in fusion.json; "
+                             "reinstall or retrain the fusion model.")
+
+
+class FusionRecognizer:
+    """Back-end `fusion`: keyword-spotter ensemble (ONNX) + pocketsphinx scores + the classifier."""
+
+    name = "fusion"
+    split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+
+    def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None):
+        import onnxruntime
+
+        model_dir = Path(model_dir) if model_dir else FUSION_DIR
+        meta_path = model_dir / "fusion.json"
+        if not meta_path.is_file():
+            raise BraveError(f"no fusion model in {model_dir} (train one: python -m brave_sim.voice.train_fusion).")
+        self.meta = json.loads(meta_path.read_text())
+        _check_hashes(model_dir, self.meta)
+        self.classes: list[str] = list(self.meta["classes"])
+        self.model = FusionModel.from_dict(self.meta["classifier"])
+        self.threshold = self.model.threshold if threshold is None else float(threshold)
+        opts = onnxruntime.SessionOptions()
+        opts.intra_op_num_threads = 1
+        opts.inter_op_num_threads = 1
+        self._session = onnxruntime.InferenceSession(str(model_dir / self.meta["network"]), sess_options=opts,
+                                                     providers=["CPUExecutionProvider"])
+        self._sphinx = SphinxScorer(self.words)
+        if words is not None:
+            unknown = sorted(set(self.words) - set(words))
+            self._ignore = set(unknown)
+        else:
+            self._ignore = set()
+
+    @property
+    def words(self) -> tuple[str, ...]:
+        return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
+
+    def network_probabilities(self, samples: np.ndarray) -> np.ndarray:
+        return self._session.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
+
+    def decide(self, samples: np.ndarray) -> tuple[str, float]:
+        """The best word and P(it is right), from the fused evidence (before the threshold)."""
+        words, feats = candidate_features(self.network_probabilities(samples), self.classes,
+                                          self._sphinx.score(samples))
+        keep = [i for i, w in enumerate(words) if w not in self._ignore]
+        j, p = self.model.best(feats[keep])
+        return words[keep[j]], p
+
+    def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
+        word, p = self.decide(samples)
+        if p < self.threshold:
+            return None, p
+        return word, p

@@ -1,0 +1,131 @@
+"""The fusion back-end: pocketsphinx evidence, the shared-weight classifier, the shipped files."""
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from brave_sim.errors import BraveError
+from brave_sim.voice import CommandRecognizer, read_wav
+from brave_sim.voice.dataset import SILENCE, UNKNOWN
+from brave_sim.voice.fusion import FEATURE_NAMES, FUSION_DIR, FusionModel, LogisticModel, candidate_features
+from brave_sim.voice.sphinx_scores import SphinxEvidence
+from brave_sim.voice.train_fusion import decisions, figures, fit_classifier, fused_best, pick_threshold
+
+CLASSES = ["go", "no", "yes", UNKNOWN, SILENCE]
+
+
+def _evidence(best="yes", garbage_best="yes", scores=None):
+    return SphinxEvidence(n_frames=50, vocab_best=best, vocab_score=-30.0, vocab_posterior=0.9,
+                          word_scores=scores if scores is not None else {"yes": -30.0, "no": -38.0},
+                          garbage_best=garbage_best, garbage_score=-31.0, garbage_posterior=0.8,
+                          phone_score=-28.0, n_phones=3)
+
+
+@pytest.fixture(scope="module")
+def fusion_recognizer():
+    return CommandRecognizer("fusion")
+
+
+def test_candidate_features_describe_each_word_in_turn():
+    p = np.array([0.1, 0.1, 0.7, 0.05, 0.05])
+    words, f = candidate_features(p, CLASSES, _evidence())
+    assert words == ["go", "no", "yes"] and f.shape == (3, len(FEATURE_NAMES))
+    col = {n: i for i, n in enumerate(FEATURE_NAMES)}
+    assert f[2, col["kws_is_top"]] == 1 and f[:2, col["kws_is_top"]].sum() == 0
+    assert f[2, col["ps_rel_score"]] == 0 and f[1, col["ps_rel_score"]] == -8.0
+    assert f[0, col["ps_missing"]] == 1 and f[2, col["ps_missing"]] == 0
+    assert f[2, col["ps_garbage_says_word"]] == 1 and f[0, col["ps_garbage_wins"]] == 0
+    np.testing.assert_allclose(f[2, col["kws_logp_rival"]], np.log(0.1))
+    # another English word winning the garbage grammar is visible on every candidate
+    _, g = candidate_features(p, CLASSES, _evidence(garbage_best="table"))
+    assert (g[:, col["ps_garbage_wins"]] == 1).all()
+
+
+def test_fusion_model_round_trips_through_json_and_refuses_other_features():
+    rng = np.random.default_rng(0)
+    n = len(FEATURE_NAMES)
+
+    def logistic(k):
+        return LogisticModel(rng.normal(size=k), rng.random(k) + 0.5, rng.normal(size=k), 0.3)
+
+    m = FusionModel(logistic(n), logistic(n + 1), threshold=0.7)
+    x = rng.normal(size=(5, n))
+    back = FusionModel.from_dict(json.loads(json.dumps(m.to_dict())))
+    assert back.best(x) == pytest.approx(m.best(x))
+    j, p = m.best(x)
+    assert j == int(np.argmax(m.ranker.probability(x))) and 0.0 <= p <= 1.0
+    assert back.threshold == 0.7
+    bad = m.to_dict()
+    bad["feature_names"] = bad["feature_names"][:-1]
+    with pytest.raises(BraveError, match="other features"):
+        FusionModel.from_dict(bad)
+
+
+def test_classifier_learns_to_rank_and_reject_on_separable_evidence():
+    """Two words; the spoken one has the higher first feature; other speech has both low."""
+    rng = np.random.default_rng(3)
+    n_w, rows, ys, folders = 2, [], [], []
+    for i in range(300):
+        kind = i % 3  # 0: word 0 said, 1: word 1 said, 2: other speech
+        f = rng.normal(size=(n_w, len(FEATURE_NAMES))) * 0.3
+        if kind < 2:
+            f[kind, 0] += 3.0
+        rows.append(f)
+        ys.extend(float(kind == w) for w in range(n_w))
+        folders.append(["a", "b", "_unknown_"][kind])
+    X, y = np.concatenate(rows), np.asarray(ys)
+    m = fit_classifier(X, y, n_w)
+    best, p = fused_best(m, X, n_w)
+    said = np.array([f != "_unknown_" for f in folders])
+    assert np.mean((best % n_w)[said] == np.array([0 if f == "a" else 1 for f in folders])[said]) > 0.95
+    assert p[said].min() > p[~said].max() - 0.2 and p[said].mean() > p[~said].mean() + 0.5
+
+
+def test_threshold_rule_holds_false_accepts_and_is_the_lowest():
+    rng = np.random.default_rng(2)
+    folders = list(rng.choice(["yes", "no", "_unknown_", "on", SILENCE], size=500))
+    words = ["yes", "no"]
+    best_rows = np.arange(500) * 2 + rng.integers(0, 2, size=500)
+    clip = np.repeat(np.arange(500), 2)
+    best_word, best_p = decisions(best_rows, rng.random(500), clip, words, 500)
+    assert best_word[0] == words[best_rows[0] % 2]
+    th = pick_threshold(best_word, best_p, folders, 0.02)
+    f = figures(best_word, best_p, folders, th)
+    assert f["fa_unknown"] <= 0.02 and f["fa_silence"] <= 0.02
+    lower = figures(best_word, best_p, folders, th - 0.005)
+    assert lower["fa_unknown"] > 0.02 or lower["fa_silence"] > 0.02
+
+
+def test_fusion_recognises_unheard_speakers_and_rejects_other_speech(fusion_recognizer, heldout_clips):
+    words = ("stop", "go", "up", "down", "left", "right", "yes", "no")
+    hits = [(c := fusion_recognizer.recognize(read_wav(p))) is not None and c.word == w
+            for w in words for p in heldout_clips(w, 2)]
+    assert np.mean(hits) >= 0.75
+    others = heldout_clips("_unknown_", 6) + heldout_clips("on", 3) + heldout_clips("off", 3)
+    assert sum(fusion_recognizer.recognize(read_wav(p)) is not None for p in others) <= 2
+    assert all(fusion_recognizer.recognize(read_wav(p)) is None for p in heldout_clips(SILENCE, 4))
+
+
+def test_fusion_confidence_is_the_verified_probability(fusion_recognizer, heldout_clips):
+    x = read_wav(heldout_clips("yes", 1)[0])
+    command = fusion_recognizer.recognize(x)
+    word, p = fusion_recognizer.backend.decide(fusion_recognizer.vad.trim(x))
+    assert word in fusion_recognizer.backend.words and 0.0 <= p <= 1.0
+    if command is not None:
+        assert command.word == word and command.confidence == pytest.approx(p)
+        assert p >= fusion_recognizer.backend.threshold
+    else:
+        assert p < fusion_recognizer.backend.threshold
+
+
+def test_fusion_files_are_hash_checked(tmp_path):
+    bad = tmp_path / "fusion"
+    shutil.copytree(FUSION_DIR, bad)
+    meta = json.loads((bad / "fusion.json").read_text())
+    net = bad / meta["network"]
+    net.write_bytes(net.read_bytes() + b"\0")
+    with pytest.raises(BraveError, match="does not match the hash"):
+        CommandRecognizer("fusion", model_dir=bad)
+    with pytest.raises(BraveError, match="no fusion model"):
+        CommandRecognizer("fusion", model_dir=tmp_path / "absent")

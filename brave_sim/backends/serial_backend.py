@@ -45,6 +45,7 @@ class SerialBackend(ArmBackend):
         self.keepalive_s = float(keepalive_s)
         self._serial: serial.Serial | None = None
         self._fd: int | None = None
+        self.low_latency = False          # ASYNC_LOW_LATENCY granted by the port's driver
         self._reader = p.FrameReader()
         self._seq = 0
         self._resync = False
@@ -88,6 +89,7 @@ class SerialBackend(ArmBackend):
         ser.exclusive = True              # a second user of the port is "busy", not silent chaos
         ser.open()
         ser.reset_input_buffer()
+        self.low_latency = _ask_low_latency(ser)
         self._serial = ser
         self._fd = getattr(ser, "fd", None)   # POSIX ports: read straight from the descriptor
         self._reader = p.FrameReader()
@@ -376,6 +378,17 @@ class SerialBackend(ArmBackend):
         self._close_port()
         if self.shadow is not None:
             self.shadow.close()
+
+
+def _ask_low_latency(ser) -> bool:
+    """ASYNC_LOW_LATENCY on a real serial port: an FTDI adapter then hands received bytes over
+    after 1 ms instead of its default 16 ms latency timer. A pty (the simulated board) or a
+    driver without it refuses, which changes nothing."""
+    try:
+        ser.set_low_latency_mode(True)
+        return True
+    except (AttributeError, ValueError, OSError, NotImplementedError):
+        return False
 
 
 def _reason(exc: Exception) -> str:

@@ -3,7 +3,7 @@ weighed by a small classifier trained on voices neither had been tuned on.
 
 For every command word w of the network, `candidate_features` describes the evidence that w was
 said (its softmax, the best rival's, the network's `_unknown_`/`_silence_` mass; pocketsphinx's
-score of w relative to the best word and to the phone loop, whether the garbage grammar lets
+score of w relative to the best word, whether the garbage grammar lets
 another English word win). Two logistic regressions with weights shared by all words (so they also apply to words with
 no real recordings): a ranker picks the most likely word, a verifier gives P(that word is right);
 the recogniser accepts it when P >= the threshold chosen on cross-validated non-test speakers.
@@ -30,8 +30,7 @@ GAP_FLOOR = -40.0
 FEATURE_NAMES = (
     "kws_logp", "kws_logp_rival", "kws_logp_unknown", "kws_logp_silence", "kws_is_top",
     "ps_rel_score", "ps_missing", "ps_is_best", "ps_best_posterior", "ps_garbage_says_word",
-    "ps_garbage_wins", "ps_garbage_posterior", "ps_word_vs_phones", "ps_best_vs_phones",
-    "ps_garbage_vs_vocab", "ps_phones_per_frame", "duration_s",
+    "ps_garbage_wins", "ps_garbage_posterior", "ps_garbage_vs_vocab", "duration_s",
 )
 
 
@@ -44,7 +43,6 @@ def candidate_features(proba: np.ndarray, classes: list[str], ev: SphinxEvidence
     top = int(np.argmax(pw))
     best_ps = max(ev.word_scores.values()) if ev.word_scores else None
     garbage_wins = ev.garbage_best is not None and ev.garbage_best not in words
-    best_vs_phones = np.clip(ev.vocab_score - ev.phone_score, GAP_FLOOR, -GAP_FLOOR) if np.isfinite(ev.vocab_score) else GAP_FLOOR
     garbage_vs_vocab = (np.clip(ev.garbage_score - ev.vocab_score, GAP_FLOOR, -GAP_FLOOR)
                         if np.isfinite(ev.garbage_score) and np.isfinite(ev.vocab_score) else 0.0)
     rows = []
@@ -52,15 +50,12 @@ def candidate_features(proba: np.ndarray, classes: list[str], ev: SphinxEvidence
         rival = np.max(np.delete(pw, j))
         s = ev.word_scores.get(w)
         rel = GAP_FLOOR if s is None or best_ps is None else max(GAP_FLOOR, s - best_ps)
-        vs_phones = GAP_FLOOR if s is None or not np.isfinite(ev.phone_score) else float(
-            np.clip(s - ev.phone_score, GAP_FLOOR, -GAP_FLOOR))
         is_best = float(ev.vocab_best == w)
         rows.append([
             np.log(pw[j]), np.log(rival), np.log(p[classes.index(UNKNOWN)]), np.log(p[classes.index(SILENCE)]),
             float(j == top), rel, float(s is None), is_best, is_best * ev.vocab_posterior,
             float(ev.garbage_best == w), float(garbage_wins), float(garbage_wins) * ev.garbage_posterior,
-            vs_phones, best_vs_phones, garbage_vs_vocab, ev.n_phones / max(1, ev.n_frames) * 10.0,
-            ev.n_frames / 100.0,
+            garbage_vs_vocab, ev.n_frames / 100.0,
         ])
     return words, np.asarray(rows, np.float64)
 

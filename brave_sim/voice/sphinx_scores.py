@@ -1,15 +1,17 @@
 """Acoustic evidence from pocketsphinx's speaker-independent US-English model, as numbers.
 
 The keyword spotter learned from ~70 speakers; pocketsphinx's acoustic model from many more. Here
-one utterance is decoded three ways with the same decoder and acoustic model, and the scores are
+one utterance is decoded two ways with the same decoder and acoustic model, and the scores are
 kept instead of only the words, so a small classifier (`fusion.py`) can weigh them:
 
 - `vocab`: a JSGF grammar of the command words only; the n-best list gives each word's best path
   score (how well the audio fits that word), the best word and its lattice posterior;
 - `garbage`: the same words plus a few hundred common English words (`PocketSphinx.GARBAGE`),
   whose best hypothesis says whether other speech fits better than any command;
-- `phones`: the all-phone loop (`en-us-phone.lm.bin`), the best any phone sequence can do, the
-  usual normaliser of a word's score into a confidence.
+- `phones` (only with `phone_loop=True`): the all-phone loop (`en-us-phone.lm.bin`), the usual
+  normaliser of a word's score into a confidence. Off: in speaker-grouped cross-validation the
+  fusion did as well or better without it (72.8 % vs 67.2 % at 2 % false accepts, two folds) and
+  it is the slowest of the three searches.
 
 Scores are pocketsphinx's integer log scores (`logmath.log`), divided by the number of frames.
 """
@@ -38,14 +40,14 @@ class SphinxEvidence:
     garbage_best: str | None        # best word once garbage words may win (a command or not)
     garbage_score: float
     garbage_posterior: float
-    phone_score: float              # all-phone loop path score
-    n_phones: int                   # phones (not silence or noise) on that path
+    phone_score: float = float("nan")  # all-phone loop path score (phone_loop=True only)
+    n_phones: int = 0                   # phones (not silence or noise) on that path
 
 
 class SphinxScorer:
     """Decode an utterance with three searches of one pocketsphinx decoder and keep the scores."""
 
-    def __init__(self, words, garbage_words=None):
+    def __init__(self, words, garbage_words=None, phone_loop: bool = False):
         import pocketsphinx
 
         from brave_sim.voice.backends import PocketSphinx
@@ -64,7 +66,9 @@ class SphinxScorer:
         grammar = "#JSGF V1.0;\ngrammar {name};\npublic <c> = {rule};\n"
         d.add_jsgf_string("vocab", grammar.format(name="vocab", rule=" | ".join(self.words)))
         d.add_jsgf_string("garbage", grammar.format(name="garbage", rule=" | ".join(self.words + tuple(fillers))))
-        d.add_allphone_file("phones", os.path.join(model, "en-us", "en-us-phone.lm.bin"))
+        self.phone_loop = phone_loop
+        if phone_loop:
+            d.add_allphone_file("phones", os.path.join(model, "en-us", "en-us-phone.lm.bin"))
         self._log = d.logmath.log
 
     def _run(self, search: str, pcm: bytes):
@@ -82,7 +86,7 @@ class SphinxScorer:
         n = max(1, d.n_frames())
         word_scores: dict[str, float] = {}
         if hyp is not None:
-            for h, _ in zip(d.nbest(), range(N_BEST)):
+            for h, _ in zip(d.nbest() or (), range(N_BEST)):
                 if h is None:
                     continue
                 w = h.hypstr.strip()
@@ -98,9 +102,11 @@ class SphinxScorer:
         garbage_best = g.hypstr.strip() if g is not None and g.hypstr.strip() else None
         garbage_score = log(g.best_score) / n if g is not None else -np.inf
         garbage_post = float(g.prob) if g is not None else 0.0
-        p = self._run("phones", pcm)
-        phones = p.hypstr.split() if p is not None else []
-        phone_score = log(p.best_score) / n if p is not None else -np.inf
-        n_phones = sum(1 for ph in phones if ph not in ("SIL", "+SPN+", "+NSN+"))
+        phone_score, n_phones = float("nan"), 0
+        if self.phone_loop:
+            p = self._run("phones", pcm)
+            phones = p.hypstr.split() if p is not None else []
+            phone_score = log(p.best_score) / n if p is not None else -np.inf
+            n_phones = sum(1 for ph in phones if ph not in ("SIL", "+SPN+", "+NSN+"))
         return SphinxEvidence(n, vocab_best, vocab_score, vocab_post, word_scores, garbage_best,
                               garbage_score, garbage_post, phone_score, n_phones)

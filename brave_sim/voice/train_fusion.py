@@ -1,6 +1,6 @@
 """Train the `fusion` back-end on the non-test speakers only, and export it.
 
-    python -m brave_sim.voice.train_fusion [--out brave_sim/voice/models/fusion] [--target-fa 0.015]
+    python -m brave_sim.voice.train_fusion [--out brave_sim/voice/models/fusion] [--target-fa 0.02] [--only-cached]
 
 1. Five speaker-grouped folds over the 85 train+validation speakers; one keyword-spotting net per
    fold, trained on the other folds (`_fusion_cv.py`, cached): out-of-fold network outputs.
@@ -48,7 +48,8 @@ def sphinx_evidence(rows: dict, cache: Path) -> list[SphinxEvidence | None]:
         if k not in stored:
             scorer = scorer or SphinxScorer(DEFAULT.words)
             stored[k] = asdict(scorer.score(speech))
-        out.append(SphinxEvidence(**stored[k]))
+        fields = {f: v for f, v in stored[k].items() if f not in ("phone_score", "n_phones")}
+        out.append(SphinxEvidence(**fields))  # the phone loop is not used (see sphinx_scores)
     if scorer is not None:
         cache.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(stored))
@@ -196,10 +197,10 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=FUSION_DIR)
-    p.add_argument("--target-fa", type=float, default=0.015,
+    p.add_argument("--target-fa", type=float, default=0.02,
                    help="false-accept rate the threshold holds on pooled out-of-fold clips")
     p.add_argument("--C", type=float, default=1.0, help="inverse L2 strength of the ranker")
-    p.add_argument("--C-verify", type=float, default=1.0, help="inverse L2 strength of the verifier")
+    p.add_argument("--C-verify", type=float, default=0.1, help="inverse L2 strength of the verifier")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--no-export", action="store_true", help="only print the cross-validated figures")
     p.add_argument("--only-cached", action="store_true", help="use only the fold nets trained so far")

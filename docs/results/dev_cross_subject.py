@@ -8,7 +8,8 @@ run, smaller. Only candidates that looked useful here were run on all 49 subject
 window accuracy, trial vote accuracy (mean window probability per trial), per-fold window
 accuracy and seconds. Trials are cached in $TMPDIR (npz) so that reruns are cheap.
 
-    nice -n 10 .venv/bin/python docs/results/dev_cross_subject.py csp_lda ts_lr fb4 ...
+    nice -n 10 .venv/bin/python docs/results/dev_cross_subject.py csp_lda ts_lr fb4_C0.1 ...
+    ... dev_cross_subject.py --window 500 --step 500 csp_lda ts_lr     (whole-trial epochs)
 """
 from __future__ import annotations
 
@@ -99,20 +100,31 @@ def main(argv=None) -> int:
     import mne
     import torch
 
-    from brave_sim.decode.datasets import window_set
+    from brave_sim.decode.datasets import TrialSet, window_set
     from brave_sim.decode.evaluate import make_folds
 
     torch.set_num_threads(1)
     mne.set_log_level("ERROR")
-    names = list(argv if argv is not None else sys.argv[1:])
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*")
+    parser.add_argument("--window", type=int, default=150)
+    parser.add_argument("--step", type=int, default=75)
+    parser.add_argument("--skip", type=int, default=0, help="samples dropped after the cue (every trial)")
+    args = parser.parse_args(argv)
+    names = args.names
     table = candidates()
     unknown = [n for n in names if n not in table]
     if unknown or not names:
         print(f"candidates: {', '.join(table)}", file=sys.stderr)
         return 2
     trials = load_dev_trials()
+    if args.skip:
+        trials = TrialSet(trials.data[:, :, args.skip:], trials.labels, trials.subjects, trials.sources,
+                          trials.ch_names, trials.sfreq, trials.classes)
     folds = make_folds(trials, "loso", 3, seed=0)
-    ws = window_set(trials, 150, 75)
+    ws = window_set(trials, args.window, args.step)
     for name in names:
         print(json.dumps({"candidate": name, **score(table[name], trials, folds, ws)}), flush=True)
     return 0

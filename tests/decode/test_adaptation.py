@@ -64,9 +64,10 @@ def test_a_rejection_lowers_the_rejected_class_only(make):
     for x in X[:5]:
         _decide(dec, x, 0.0)
     x = X[0]
-    before = dec.session.adjust(dec._probabilities(x[None])[0], dec.session.features_of(x, None))
+    p = dec._probabilities(x[None])[0]
+    before = dec.session.adjust(p, dec.session.features_of(x, p))
     assert dec.adapt(x, "left", accepted=False)
-    after = dec.session.adjust(dec._probabilities(x[None])[0], dec.session.features_of(x, None))
+    after = dec.session.adjust(p, dec.session.features_of(x, p))
     assert after[dec.classes.index("left")] < before[dec.classes.index("left")]
 
 
@@ -138,18 +139,19 @@ def test_one_kind_of_verdict_alone_changes_nothing(make):
 
 
 def test_balance_undoes_a_bias_without_labels(make):
-    """A session the model reads as mostly "right" (C3 damped, as right-hand imagery does):
-    re-centring its output on the session's own mean gives "left" back; no label is used."""
-    from tests.decode.conftest import C3
+    """A session the model reads as almost always "right" (C4 three times as strong as in
+    training: no ERD there, so never "left"): re-centring its output on the session's own mean
+    gives "left" back; no label is used."""
+    from tests.decode.conftest import C4
 
     X, y, _ = make_mi_windows(24, 4, seed=0)
     X, y = X[96:].copy(), y[96:]
-    X[:, C3] *= 0.3
+    X[:, C4] *= 3.0
     order = np.random.default_rng(1).permutation(len(y))
     X, y = X[order], y[order]
     plain = _session(make(None), X, y, label_until=0)
     balanced = _session(make("session", warmup=10), X, y, label_until=0)
-    assert plain < 0.65
+    assert plain < 0.6
     assert balanced > plain + 0.15
 
 

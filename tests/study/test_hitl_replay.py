@@ -50,7 +50,7 @@ def test_replay_matches_the_loops_own_count(tmp_path):
     out = replay_decisions(read_events(tmp_path / "events.jsonl"), 0.04, 0.05)
     assert len(out) == summary["decisions"]
     assert out.correct_with_hitl.mean() == pytest.approx(summary["accuracy_with_hitl"], abs=1e-6)
-    assert int(out.cancelled.sum()) >= summary["cancelled_decisions"]
+    assert int(out.cancelled.sum()) == summary["cancelled_decisions"]
 
 
 def test_nudges_count_with_kh_and_define_what_the_user_wanted():

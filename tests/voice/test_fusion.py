@@ -18,8 +18,7 @@ CLASSES = ["go", "no", "yes", UNKNOWN, SILENCE]
 def _evidence(best="yes", garbage_best="yes", scores=None):
     return SphinxEvidence(n_frames=50, vocab_best=best, vocab_score=-30.0, vocab_posterior=0.9,
                           word_scores=scores if scores is not None else {"yes": -30.0, "no": -38.0},
-                          garbage_best=garbage_best, garbage_score=-31.0, garbage_posterior=0.8,
-                          phone_score=-28.0, n_phones=3)
+                          garbage_best=garbage_best, garbage_score=-31.0, garbage_posterior=0.8)
 
 
 @pytest.fixture(scope="module")

@@ -35,9 +35,9 @@ if [[ $which == all || $which == simulated ]]; then
       --set user__coarse_by_voice=true
 fi
 if [[ $which == all || $which == simulated_best ]]; then
-  # 25 fresh seeds (the grid used seeds 0-9): the best cell and voice alone (K_a = 0) at its K_h
+  # 50 fresh seeds (the grid used seeds 0-9): the best cell, K_a 0.02, and voice alone (K_a = 0) at its K_h
   run simulated_best scenarios/sweep_simulated.toml --ka "0,${BEST_KA:-0.01},0.02" --kh "${BEST_KH:-0.08}" \
-      --seeds 25 --base-seed 100
+      --seeds 50 --base-seed 100
 fi
 if [[ $which == all || $which == synthetic ]]; then
   # the grid holds K_a = 0 (voice alone) next to the decoder's gains
@@ -52,6 +52,25 @@ fi
 if [[ $which == all || $which == synthetic_best ]]; then
   # the best decoder cells of the synthetic grid again, 3 fresh seeds per subject
   run synthetic_best scenarios/sweep_synthetic.toml --ka 0.01,0.02 --kh 0.12 --seeds 3 --base-seed 100
+fi
+if [[ $which == all || $which == synthetic_threshold ]]; then
+  # a stricter decoder threshold (fewer false movements at rest; the grid used 0.45 / 0.05)
+  for th in 0.55 0.65; do
+    nice -n 10 $BRAVE sweep scenarios/sweep_synthetic.toml --ka 0.01,0.02 --kh 0.12 --seeds 1 \
+        --set decoder__threshold=$th --out "$OUT/syn_th$th" --workers "$WORKERS"
+    mkdir -p "docs/results/study/synthetic_threshold/th$th"
+    cp "$OUT/syn_th$th"/{summary.json,sweep.csv} "docs/results/study/synthetic_threshold/th$th/"
+  done
+  # threshold 0.65 on fresh seeds, synthetic cohort and replayed EEG
+  for pair in "syn_th0.65_fresh scenarios/sweep_synthetic.toml 3" "rep_th0.65_fresh scenarios/sweep_replay.toml 4"; do
+    set -- $pair
+    nice -n 10 $BRAVE sweep "$2" --ka 0.01 --kh 0.12 --seeds "$3" --base-seed 100 \
+        --set decoder__threshold=0.65 --out "$OUT/$1" --workers "$WORKERS" --keep-episodes
+    mkdir -p "docs/results/study/synthetic_threshold/$1"
+    cp "$OUT/$1"/{summary.json,sweep.csv} "docs/results/study/synthetic_threshold/$1/"
+    .venv/bin/python docs/results/study/decoder_share.py "$OUT/$1/episodes" \
+        > "docs/results/study/synthetic_threshold/$1/decoder_share.json"
+  done
 fi
 if [[ $which == all || $which == replay ]]; then
   [ -d runs/study_bundles/S006 ] || .venv/bin/python docs/results/study/make_replay_bundles.py \

@@ -113,11 +113,9 @@ def main() -> int:
     shifts: list = []
     original_close = mb.MujocoBackend.close
 
-    def close(self):  # note how far the object moved on the table before the arm let go
+    def close(self):  # note how far the object was pushed on the table in this episode
         try:
-            phys = self.physics
-            start = getattr(self, "_budget_start", None)
-            if start is not None:
+            if getattr(self, "_budget_start", None) is not None:
                 shifts.append(self._budget_shift)
         finally:
             original_close(self)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The exact runs behind docs/evaluation.md. Each writes docs/results/<name>/{results.json,*.png}.
 # Usage: docs/results/run_evaluations.sh [stage...]   (stages: s001 mi loso_base loso_all
-#        within_base synth artifacts within_all loso_stack loso_epoch; default: all, in order).
+#        within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all; default: all,
+#        in order).
 #        CPU only, nice 10.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -83,7 +84,14 @@ stage_loso_epoch() {  # whole-trial epochs (one 4 s window per trial): a trial s
     --tsne-points 0 --out $R/eegmmidb49_loso5_trial_epochs \
     --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs"
 }
+stage_loso_epoch_all() {  # the same whole-trial epochs with all five members (deep ones 5 epochs)
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 --set ensemble.epochs=5 --set ensemble.cv=3 --set ensemble.stack_cv=subject \
+    --set 'ensemble.members=["lstm","cnn","rf","ts","csp"]' --sweep none --tsne-points 0 \
+    --out $R/eegmmidb49_loso5_trial_epochs_all \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs, all members"
+}
 
 stages=("$@")
-[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch)
+[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all)
 for s in "${stages[@]}"; do echo "=== stage $s $(date -u +%H:%M:%S)"; "stage_$s"; done

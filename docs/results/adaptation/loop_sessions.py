@@ -27,6 +27,7 @@ def main():
     ap.add_argument("--scenario", default="scenarios/sweep_synthetic.toml")
     ap.add_argument("--subjects", default="0-3")
     ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--ka", type=float, default=0.04)
     ap.add_argument("--kh", type=float, default=0.08)
     ap.add_argument("--adaptation", default="session")
@@ -36,7 +37,7 @@ def main():
     lo, hi = (int(x) for x in args.subjects.split("-"))
     rows = []
     for s in range(lo, hi + 1):
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             for adapt in (False, True):
                 over = dict(eeg__subject=s, control__ka=args.ka, control__kh=args.kh, decoder__adapt=adapt)
                 if adapt:

@@ -5,8 +5,8 @@ is trained on network outputs for speakers that network did not see: the 85 trai
 speakers of `kws_split.json` are cut into 5 speaker-grouped folds, one net is trained per fold on
 the other four (68 speakers, as many as the shipped nets saw) with the shipped recipe
 (`train_kws._train_one`, same augmentation and width 48, but 20 epochs instead of 40), and it scores its fold's clips
-as the recogniser will see them (Silero VAD trim, centred in one second). The five fold nets,
-averaged, are also the fusion back-end's network (together they saw all 85 speakers). The test
+as the recogniser will see them (Silero VAD trim, centred in one second). The fold nets,
+averaged, are also the fusion back-end's network (the shipped four together saw all 85 speakers). The test
 speakers are never read here.
 """
 from __future__ import annotations

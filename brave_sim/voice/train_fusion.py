@@ -5,10 +5,12 @@
 1. Five speaker-grouped folds over the 85 train+validation speakers; one keyword-spotting net per
    fold, trained on the other folds (`_fusion_cv.py`, cached): out-of-fold network outputs.
 2. pocketsphinx scores (`sphinx_scores.py`) of every one of those clips (cached).
-3. The fusion classifier (`fusion.py`), cross-validated over the same speaker folds; the accept
+3. The fusion classifier (`fusion.py`), cross-validated over five speaker-grouped folds; the accept
    threshold is the lowest one whose pooled out-of-fold false accepts on other speech and on
-   validation noise stay <= --target-fa; then the classifier is refit on all 85 speakers.
-4. Export: the five fold nets averaged in one ONNX file, the classifier and threshold in JSON,
+   validation noise stay <= --target-fa; then the classifier is refit on all those clips.
+   `--only-cached` uses the fold nets trained so far (the shipped model: 4 of the 5 folds, the
+   fifth did not fit in the time; its 17 speakers' clips are left out of the fusion's training).
+4. Export: the fold nets averaged in one ONNX file, the classifier and threshold in JSON,
    with hashes. The test speakers of `kws_split.json` are never read.
 """
 from __future__ import annotations
@@ -217,12 +219,19 @@ def main(argv=None) -> int:
     X, y, clip, fold_of_clip, words = candidate_table(rows, oof, evidence, CLASSES, folds)
     folders = rows["folder"]
     report = {}
-    bw, bp = kws_only(oof, rows, CLASSES)
-    th = pick_threshold(bw, bp, folders, a.target_fa)
-    report["kws_fold_nets_alone"] = dict(figures(bw, bp, folders, th), threshold=th)
+    kw, kp = kws_only(oof, rows, CLASSES)
+    th = pick_threshold(kw, kp, folders, a.target_fa)
+    report["kws_fold_nets_alone"] = dict(figures(kw, kp, folders, th), threshold=th)
     bw, bp = cross_validate(X, y, clip, fold_of_clip, words, folders, a.C, a.C_verify)
     th = pick_threshold(bw, bp, folders, a.target_fa)
     report["fusion"] = dict(figures(bw, bp, folders, th), threshold=th)
+    report["accuracy_at_false_accepts"] = {
+        f"{t:.3f}": {name: figures(w, q, folders, pick_threshold(w, q, folders, t))["accuracy"]
+                     for name, (w, q) in (("kws", (kw, kp)), ("fusion", (bw, bp)))}
+        for t in (0.01, 0.015, 0.02, 0.03, 0.05)}
+    report["n_fold_nets"] = len(nets)
+    report["fusion_thresholds_at_false_accepts"] = {
+        f"{t:.3f}": pick_threshold(bw, bp, folders, t) for t in (0.01, 0.015, 0.02, 0.03, 0.05)}
     report["vad_stopped_command_clips"] = int(sum(1 for f, s in zip(folders, rows["speech"])
                                                   if s is None and f in DEFAULT.words))
     print(json.dumps(report, indent=1))

@@ -45,6 +45,8 @@ def candidates() -> dict:
         "ts_subject": lambda: T(recentre="subject"),
         "ts_subject_scale": lambda: T(recentre="subject", subject_scale=True),
         "cnn_e3": E(members=("cnn",), epochs=3),
+        "cnn_e5": E(members=("cnn",), epochs=5),
+        "cnn_e10": E(members=("cnn",), epochs=10),
         "cnn_e15": E(members=("cnn",), epochs=15),
         "cnn_e15_mirror": E(members=("cnn",), epochs=15, augment="mirror"),
         "ens_rf_ts_csp_subject": E(members=("rf", "ts", "csp"), cv=3, stack_cv="subject"),

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The exact runs behind docs/evaluation.md. Each writes docs/results/<name>/{results.json,*.png}.
 # Usage: docs/results/run_evaluations.sh [stage...]   (stages: s001 mi loso_base loso_all
-#        within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all; default: all,
+#        within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15; default: all,
 #        in order).
 #        CPU only, nice 10.
 set -euo pipefail
@@ -91,7 +91,15 @@ stage_loso_epoch_all() {  # the same whole-trial epochs with all five members (d
     --out $R/eegmmidb49_loso5_trial_epochs_all \
     --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs, all members"
 }
+stage_loso_epoch_all15() {  # the same with 15 epochs (chosen on the development protocol:
+  # CNN alone on whole-trial epochs of S002-S025 0.546 / 0.623 / 0.659 at 5 / 10 / 15 epochs)
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 --set ensemble.epochs=15 --set ensemble.cv=3 --set ensemble.stack_cv=subject \
+    --set 'ensemble.members=["lstm","cnn","rf","ts","csp"]' --sweep none --tsne-points 1500 \
+    --out $R/eegmmidb49_loso5_trial_epochs_all15 \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs, 15 epochs"
+}
 
 stages=("$@")
-[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all)
+[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15)
 for s in "${stages[@]}"; do echo "=== stage $s $(date -u +%H:%M:%S)"; "stage_$s"; done

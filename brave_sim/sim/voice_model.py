@@ -17,7 +17,27 @@ from brave_sim.interfaces import Command
 from brave_sim.voice.vocabulary import DEFAULT, Vocabulary
 
 
-class SimulatedVoiceChannel:
+class _QueuedCommands:
+    """What both voice models share: recognised commands wait in a queue until heard."""
+
+    def _enqueue(self, heard: str, heard_at: float) -> None:
+        command = self.vocabulary.command(heard, confidence=float(self.rng.uniform(0.6, 1.0)),
+                                          t=heard_at, latency_s=self.latency_s)
+        if command is not None:
+            self._queue.append((heard_at, command))
+            self._queue.sort(key=lambda item: item[0])
+
+    def poll(self, t: float) -> list[Command]:
+        """Every command recognised by time t, oldest first."""
+        ready = [c for when, c in self._queue if when <= t]
+        self._queue = [(when, c) for when, c in self._queue if when > t]
+        return ready
+
+    def close(self) -> None:
+        self._queue.clear()
+
+
+class SimulatedVoiceChannel(_QueuedCommands):
     """Model of a voice channel with say(word, t) and poll(t) -> list[Command]."""
 
     name = "simulated (recognition model)"
@@ -51,22 +71,8 @@ class SimulatedVoiceChannel:
             others = [w for w in self.vocabulary.words if w != word]
             heard = others[int(self.rng.integers(len(others)))]
             self.misheard += 1
-        confidence = float(self.rng.uniform(0.6, 1.0))
-        command = self.vocabulary.command(heard, confidence=confidence, t=heard_at,
-                                          latency_s=self.latency_s)
-        if command is not None:
-            self._queue.append((heard_at, command))
-            self._queue.sort(key=lambda item: item[0])
+        self._enqueue(heard, heard_at)
         return done
-
-    def poll(self, t: float) -> list[Command]:
-        """Every command recognised by time t, oldest first."""
-        ready = [c for when, c in self._queue if when <= t]
-        self._queue = [(when, c) for when, c in self._queue if when > t]
-        return ready
-
-    def close(self) -> None:
-        self._queue.clear()
 
 
 # ------------------------------------------------------------------ measured rates
@@ -141,7 +147,7 @@ def load_voice_rates(eval_path, durations_path=None, vocabulary: Vocabulary = DE
                       f"held-out words ({Path(eval_path).name})")
 
 
-class MeasuredVoiceChannel:
+class MeasuredVoiceChannel(_QueuedCommands):
     """Model of a voice channel recognising each word at the rates a voice evaluation measured.
 
     A word takes its measured duration (drawn around the median, p90 as the spread), is heard
@@ -180,18 +186,5 @@ class MeasuredVoiceChannel:
             return done
         if heard != word:
             self.misheard += 1
-        command = self.vocabulary.command(heard, confidence=float(self.rng.uniform(0.6, 1.0)),
-                                          t=heard_at, latency_s=self.latency_s)
-        if command is not None:
-            self._queue.append((heard_at, command))
-            self._queue.sort(key=lambda item: item[0])
+        self._enqueue(heard, heard_at)
         return done
-
-    def poll(self, t: float) -> list[Command]:
-        """Every command recognised by time t, oldest first."""
-        ready = [c for when, c in self._queue if when <= t]
-        self._queue = [(when, c) for when, c in self._queue if when > t]
-        return ready
-
-    def close(self) -> None:
-        self._queue.clear()

@@ -1,9 +1,8 @@
 #!/usr/bin/env bash
 # The exact runs behind docs/evaluation.md. Each writes docs/results/<name>/{results.json,*.png}.
 # Usage: docs/results/run_evaluations.sh [stage...]   (stages: s001 mi loso_base loso_all
-#        within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15; default: all,
-#        in order).
-#        CPU only, nice 10.
+#        within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all
+#        loso_epoch_all15; default: all, in that order). CPU only, nice 10.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 D=${BRAVE_DATA:-../shared/data}/eeg

@@ -130,10 +130,18 @@ def test_measured_voice_needs_an_existing_evaluation_file(tmp_path):
 
 
 def test_sweep_scenarios_use_the_measured_voice_rates():
+    # Read as TOML, not loaded: sweep_replay names per-subject bundles that
+    # docs/results/study/make_replay_bundles.py builds into the git-ignored runs/ folder.
+    import tomllib
+
     for name in ("sweep_ci", "sweep_simulated", "sweep_synthetic", "sweep_replay"):
-        scenario = load_scenario(SCENARIOS / f"{name}.toml")
-        assert scenario.voice.kind == "measured", name
-        assert scenario.resolve(scenario.voice.eval_file).is_file()
+        path = SCENARIOS / f"{name}.toml"
+        voice = tomllib.loads(path.read_text())["voice"]
+        assert voice["kind"] == "measured", name
+        assert (path.parent / voice["eval_file"]).is_file(), name
+    scenario = load_scenario(SCENARIOS / "sweep_synthetic.toml")
+    assert scenario.voice.kind == "measured"
+    assert scenario.resolve(scenario.voice.eval_file).is_file()
 
 
 def test_ka_zero_is_voice_alone_and_negative_gains_are_refused():

@@ -99,6 +99,14 @@ stage_loso_epoch_all15() {  # the same with 15 epochs (chosen on the development
     --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs, 15 epochs"
 }
 
+stage_loso_epoch_all15_seed1() {  # confirmation of loso_epoch_all15 on five other subject folds
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 --set ensemble.epochs=15 --set ensemble.cv=3 --set ensemble.stack_cv=subject \
+    --set 'ensemble.members=["lstm","cnn","rf","ts","csp"]' --sweep none --tsne-points 0 --seed 1 \
+    --out $R/eegmmidb49_loso5_trial_epochs_all15_seed1 \
+    --title "EEGMMIDB 49 subjects, 5 OTHER folds of unseen subjects (seed 1), aligned, whole-trial epochs, 15 epochs: confirmation run"
+}
+
 stages=("$@")
-[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15)
+[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15 loso_epoch_all15_seed1)
 for s in "${stages[@]}"; do echo "=== stage $s $(date -u +%H:%M:%S)"; "stage_$s"; done

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from brave_sim.voice._audio import read_wav, segments_of
-from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part
+from brave_sim.voice._audio import read_wav
+from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part, tuning_pieces
 from brave_sim.voice.features import fit_to_clip, log_mel
 from brave_sim.voice.vocabulary import DEFAULT
 
@@ -40,24 +40,14 @@ def heldout_utterances(data: Path, split_path: Path, vad) -> dict:
     """Every non-test speaker's clip and every validation noise segment as the recogniser sees
     it: raw audio, the VAD-trimmed utterance (None when the VAD finds no speech), folder, speaker."""
     split = load_split(split_path)["speakers"]
-    allowed = set(split["train"]) | set(split["val"])
     rows = {"folder": [], "speaker": [], "raw": [], "speech": [], "path": []}
-    for c in list_clips(data):
-        if c.folder == SILENCE:
-            if noise_part(c.path, 0) != "val":
-                continue
-            pieces = segments_of(read_wav(c.path), 1.0)
-        elif c.speaker in allowed:
-            pieces = [read_wav(c.path)]
-        else:
-            continue
-        for piece in pieces:
-            speech = vad.trim(piece)
-            rows["folder"].append(c.folder)
-            rows["speaker"].append(c.speaker or "")
-            rows["raw"].append(piece)
-            rows["speech"].append(None if speech is None or len(speech) == 0 else speech)
-            rows["path"].append(str(c.path))
+    for c, piece in tuning_pieces(data, set(split["train"]) | set(split["val"])):
+        speech = vad.trim(piece)
+        rows["folder"].append(c.folder)
+        rows["speaker"].append(c.speaker or "")
+        rows["raw"].append(piece)
+        rows["speech"].append(None if speech is None or len(speech) == 0 else speech)
+        rows["path"].append(str(c.path))
     return rows
 
 

@@ -71,5 +71,24 @@ def noise_part(path: Path, seed: int = 0) -> str:
     return "train" if r < 0.6 else ("val" if r < 0.75 else "test")
 
 
+def tuning_pieces(root: str | Path, speakers):
+    """(clip, one-second-or-shorter audio) for the clips of `speakers` and the validation noise
+    segments: what settings may be chosen on, never the test speakers."""
+    from brave_sim.voice._audio import read_wav, segments_of
+
+    speakers = set(speakers)
+    for c in list_clips(root):
+        if c.folder == SILENCE:
+            if noise_part(c.path, 0) != "val":
+                continue
+            pieces = segments_of(read_wav(c.path), 1.0)
+        elif c.speaker in speakers:
+            pieces = [read_wav(c.path)]
+        else:
+            continue
+        for piece in pieces:
+            yield c, piece
+
+
 def load_split(path: Path) -> dict:
     return json.loads(Path(path).read_text())

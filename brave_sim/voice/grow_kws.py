@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.paths import shared_data_dir
-from brave_sim.voice._audio import default_cache_dir, read_wav, segments_of
-from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part
+from brave_sim.voice._audio import default_cache_dir
+from brave_sim.voice.dataset import SILENCE, UNKNOWN, load_split, tuning_pieces
 from brave_sim.voice.features import fit_to_clip, log_mel
 from brave_sim.voice.train_kws import MODELS_DIR
 
@@ -35,22 +35,12 @@ def validation_features(data: Path, split_path: Path):
     finds no speech (the recogniser rejects those before the network)."""
     from brave_sim.voice.vad import SileroVAD
 
-    val = set(load_split(split_path)["speakers"]["val"])
     vad = SileroVAD()
     folders, feats = [], []
-    for c in list_clips(data):
-        if c.folder == SILENCE:
-            if noise_part(c.path, 0) != "val":
-                continue
-            pieces = segments_of(read_wav(c.path), 1.0)
-        elif c.speaker in val:
-            pieces = [read_wav(c.path)]
-        else:
-            continue
-        for piece in pieces:
-            speech = vad.trim(piece)
-            folders.append(c.folder)
-            feats.append(None if speech is None or len(speech) == 0 else log_mel(fit_to_clip(speech)[None])[0])
+    for c, piece in tuning_pieces(data, load_split(split_path)["speakers"]["val"]):
+        speech = vad.trim(piece)
+        folders.append(c.folder)
+        feats.append(None if speech is None or len(speech) == 0 else log_mel(fit_to_clip(speech)[None])[0])
     return folders, feats
 
 

@@ -6,8 +6,9 @@ to the identity by that subject's own (unlabelled) Riemannian mean, and the clas
 in the tangent space at that common point. A filter bank splits the 8-30 Hz window into
 sub-bands (mu, low beta, high beta) so that a subject's desynchronisation in one band is not
 averaged away by another. Band-limited covariances come from the window's FFT (a band mask,
-i.e. the band's real cross-spectrum summed over its bins), which is one fixed linear map per
-band: the same arithmetic in the bundle, in ONNX and online. Each band covariance is shrunk
+i.e. the band's real cross-spectrum summed over its bins), one fixed linear map per band.
+The matrix logarithm has no ONNX operator, so this member is evaluation-only for now: bundles
+and ONNX export refuse it (bundle.BUNDLED_MEMBERS). Each band covariance is shrunk
 towards its trace (a 1.2 s window holds only ~2*B*T degrees of freedom per band).
 """
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from pyriemann.geometry.base import invsqrtm, logm
 from pyriemann.geometry.mean import mean_riemann
+from pyriemann.geometry.tangentspace import upper
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.linear_model import LogisticRegression
 from sklearn.utils.validation import check_is_fitted
@@ -41,11 +43,7 @@ def band_covariances(X: np.ndarray, sfreq: float, bands, shrinkage: float = 0.1)
 
 def tangent_vectors(covs: np.ndarray) -> np.ndarray:
     """Upper triangle of logm(C) (off-diagonal weighted by sqrt 2): the tangent space at I."""
-    n = covs.shape[-1]
-    L = logm(covs)
-    rows, cols = np.triu_indices(n)
-    weight = np.where(rows == cols, 1.0, np.sqrt(2.0))
-    return L[..., rows, cols] * weight
+    return upper(logm(covs))
 
 
 def oas_covariances(X: np.ndarray) -> np.ndarray:

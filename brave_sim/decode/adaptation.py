@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import minimize
+from scipy.special import softmax as _softmax
 
 #: Floor of a probability before its log (the bundle may say 0 for a class).
 _EPS = 1e-6
@@ -233,8 +234,3 @@ class SessionAdapter:
 def _sigmoid(x):
     return 1.0 / (1.0 + np.exp(-np.clip(x, -50, 50)))
 
-
-def _softmax(z: np.ndarray) -> np.ndarray:
-    z = z - z.max()
-    e = np.exp(z)
-    return e / e.sum()

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.special import softmax as _softmax
 
 from brave_sim.decode.adaptation import SessionAdapter
 from brave_sim.decode.features import inverse_sqrt, window_covariances
@@ -249,8 +250,3 @@ class OnlineDecoder:
         self.meta_b -= self.meta_learning_rate * grad
         return True
 
-
-def _softmax(z: np.ndarray) -> np.ndarray:
-    z = z - z.max()
-    e = np.exp(z)
-    return e / e.sum()

@@ -110,11 +110,14 @@ class SessionAdapter:
             self.n_seen = 1
             return
         self.n_seen += 1
-        # average plainly until the half-life is reached, then forget exponentially
-        a = max(1.0 / self.n_seen, 1.0 - 0.5 ** (1.0 / self.halflife))
+        a = self._step()
         d = f - self._mean
         self._mean = self._mean + a * d
         self._var = (1 - a) * (self._var + a * d * d)
+
+    def _step(self) -> float:
+        """Weight of the newest window: a plain average until the half-life, then forgetting."""
+        return max(1.0 / max(self.n_seen, 1), 1.0 - 0.5 ** (1.0 / self.halflife))
 
     def observe_output(self, proba: np.ndarray) -> None:
         """The bundle's output joins its running mean (for `balance`), at the features' pace."""
@@ -122,7 +125,7 @@ class SessionAdapter:
         if self._mean_proba is None:
             self._mean_proba = p.copy()
             return
-        a = max(1.0 / max(self.n_seen, 1), 1.0 - 0.5 ** (1.0 / self.halflife))
+        a = self._step()
         self._mean_proba = self._mean_proba + a * (p - self._mean_proba)
 
     def balanced(self, proba: np.ndarray) -> np.ndarray:

@@ -23,6 +23,9 @@ from brave_sim.control.limits import JointLimits
 from brave_sim.control.poses import POSES, pose_angles
 from brave_sim.interfaces import JOINTS, Command, Decision
 
+#: Decoded steps of one label closer than this (s) are one action: a "no" cancels them all.
+RUN_GAP_S = 0.2
+
 #: Which target-vector entries each DOF mode moves.
 MODE_JOINTS: dict[str, tuple[int, ...]] = {
     "base": (0,),
@@ -57,7 +60,7 @@ class HITLController:
     def __init__(self, ka: float, kh: float, limits: JointLimits,
                  initial: np.ndarray | None = None, mode: str = "base",
                  reject_window_s: float | None = None, word_s: float = 0.6,
-                 reaction_s: float = 0.35, run_gap_s: float = 0.2):
+                 reaction_s: float = 0.35, run_gap_s: float = RUN_GAP_S):
         if mode not in MODE_JOINTS:
             raise ValueError(f"unknown mode {mode!r}")
         self.ka, self.kh, self.limits = float(ka), float(kh), limits

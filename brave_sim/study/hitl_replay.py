@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brave_sim.control.hitl import RUN_GAP_S
 from brave_sim.interfaces import ACTION_OF_CLASS
 
 
@@ -46,8 +47,6 @@ class DecisionOutcomes:
         return int(self.t.size)
 
 
-#: steps of one label closer than this belong to one action (HITLController.run_gap_s)
-RUN_GAP_S = 0.2
 
 
 def _sign(x: float) -> int:

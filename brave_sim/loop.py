@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import importlib
+import functools
 import time
 from pathlib import Path
 from typing import Callable
@@ -197,16 +198,10 @@ def make_voice(scenario: Scenario, rng: np.random.Generator, clock: Clock | None
         raise BraveError(f"voice.options do not fit the speech channel ({exc}).") from None
 
 
-_RATES_CACHE: dict = {}
-
-
+@functools.lru_cache(maxsize=8)
 def _voice_rates(eval_file: str, durations_file: str | None, hangover_s: float, word_s: float):
     """Read a voice evaluation once per process (a sweep runs many episodes on one file)."""
-    key = (eval_file, durations_file, hangover_s, word_s)
-    if key not in _RATES_CACHE:
-        _RATES_CACHE[key] = load_voice_rates(eval_file, durations_file, hangover_s=hangover_s,
-                                             default_word_s=word_s)
-    return _RATES_CACHE[key]
+    return load_voice_rates(eval_file, durations_file, hangover_s=hangover_s, default_word_s=word_s)
 
 
 def joint_limits_for(backend) -> JointLimits:

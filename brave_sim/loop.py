@@ -12,8 +12,8 @@ one is a BraveError. `run_episode` holds no global state, so a sweep can call it
 from __future__ import annotations
 
 import copy
-import importlib
 import functools
+import importlib
 import time
 from pathlib import Path
 from typing import Callable

@@ -314,7 +314,7 @@ class SimulatedUser:
         if self.s.drive_speed_rad_s <= 0:  # imagery moves nothing (K_a = 0): voice alone
             self.intent = "idle"
             if t >= self._settle_until:
-                self._say(self.s.nudge_plus if error > 0 else self.s.nudge_minus, t)
+                self._say(self._nudge_word(error), t)
             return self.intent
         direction = "right" if error > 0 else "left"
         moving = {"right": 1.0, "left": -1.0}.get(self.intent, 0.0)
@@ -337,8 +337,12 @@ class SimulatedUser:
             self._pulse_until = t + max(duration, self.s.min_imagery_s)
         else:
             self.intent = "idle"
-            self._say(self.s.nudge_plus if error > 0 else self.s.nudge_minus, t)
+            self._say(self._nudge_word(error), t)
         return self._maybe_reject(t)
+
+    def _nudge_word(self, towards: float) -> str:
+        """The nudge word that moves the active joint the way of `towards` (> 0: plus)."""
+        return self.s.nudge_plus if towards > 0 else self.s.nudge_minus
 
     def _lost_the_object(self, t: float, obs: Observation) -> bool:
         """Lifting (or holding) with an empty hand for `regrasp_after_s`: open the hand and go
@@ -383,7 +387,7 @@ class SimulatedUser:
             return False
         self.intent = "idle"
         sign = 1 if remaining > 0 else -1
-        if self._say(self.s.nudge_plus if sign > 0 else self.s.nudge_minus, t, repeat=True):
+        if self._say(self._nudge_word(sign), t, repeat=True):
             # lands once heard, applied at the next decision and moved by the servo (~0.5 s for
             # a step, measured on the twin)
             self._in_flight.append((self._busy_until - self.s.word_gap_s + self.s.expect_latency_s

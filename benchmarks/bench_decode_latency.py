@@ -2,7 +2,9 @@
 onnxruntime (one thread), the whole OnlineDecoder tick, and tangent space + LR (pyRiemann).
 
 Usage: .venv/bin/python benchmarks/bench_decode_latency.py [--bundle models/default] [--n 1000]
-Prints p50 / p99 in milliseconds. Goal (issue 3): p99 < 2 ms with onnxruntime.
+Prints p50 / p99 in milliseconds. Goal (issue 3): p99 < 2 ms with onnxruntime. The windows are
+cut at the bundle's own length (150 samples for models/default, 500 for a whole-trial bundle)
+from a synthetic session; a bundle with a ts member runs it beside the graph (numpy).
 """
 from __future__ import annotations
 
@@ -56,7 +58,9 @@ def main() -> None:
           f"{torch.get_num_threads()}")
     raws = synthetic_raws(1, 6, seed=99)
     event_map = {c: c for c in manifest["classes"]}
-    X, y, _, _ = windows_of(raws, event_map, TrainSettings(), np.asarray(manifest["ica_matrix"]))
+    window = int(manifest["window"])
+    settings = TrainSettings(window=window, step=25, tmin=0.0 if window > 150 else 0.5)
+    X, y, _, _ = windows_of(raws, event_map, settings, np.asarray(manifest["ica_matrix"]))
     rng = np.random.default_rng(0)
     picks = rng.integers(0, len(X), size=args.n + 100)
     it = iter(np.tile(picks, 3))

@@ -1,11 +1,11 @@
 """Side-by-side figures of the voice back-ends (not a test): accuracy, false accepts, latency, memory.
 
-    .venv/bin/python benchmarks/bench_voice_backends.py [--backends kws pocketsphinx] [--espeak-per-word 8]
-        [--model-dir DIR]   (a keyword-spotter folder other than the shipped one, e.g. a candidate)
+    .venv/bin/python benchmarks/bench_voice_backends.py [--backends embed kws pocketsphinx] [--espeak-per-word 8]
+        [--model-dir DIR]   (a kws / embed model folder other than the shipped one, e.g. a candidate)
 
 Each back-end runs in its own process pinned to one CPU core (memory = that process's peak RSS).
 Real clips: the Speech Commands development set, held-out speakers only (those in
-models/kws_split.json "test"; both back-ends were tuned on the others). Synthetic clips: every
+models/kws_split.json "test"; every back-end was trained and tuned on the others). Synthetic clips: every
 vocabulary word said by espeak-ng voice variants that no model was trained on.
 """
 from __future__ import annotations
@@ -46,7 +46,7 @@ def render_espeak_set(root: Path, per_word: int, seed: int = 0) -> Path:
 
 def run(backend: str, data: Path, limit: int | None, model_dir: Path | None = None) -> dict:
     with tempfile.NamedTemporaryFile(suffix=".json") as f:
-        extra = [str(model_dir)] if model_dir and backend in ("kws", "fusion", "whisper") else []
+        extra = [str(model_dir)] if model_dir and backend in ("kws", "embed", "fusion", "whisper") else []
         subprocess.run([sys.executable, __file__, "--child", backend, str(data), f.name, str(limit or 0)] + extra,
                        check=True, cwd=ROOT)
         return json.loads(Path(f.name).read_text())
@@ -66,7 +66,7 @@ def main() -> int:
                sys.argv[6] if len(sys.argv) > 6 else None)
         return 0
     p = argparse.ArgumentParser()
-    p.add_argument("--backends", nargs="+", default=["kws", "fusion", "pocketsphinx", "pocketsphinx-plain"])
+    p.add_argument("--backends", nargs="+", default=["embed", "kws", "fusion", "pocketsphinx", "pocketsphinx-plain"])
     p.add_argument("--data", type=Path, default=None)
     p.add_argument("--espeak-per-word", type=int, default=8)
     p.add_argument("--limit", type=int, default=None, help="clips per folder (quick look)")

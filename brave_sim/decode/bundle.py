@@ -3,6 +3,7 @@
     manifest.json      classes, channels, rate, window, filters, ICA matrix, ensemble parameters,
                        versions, metrics, and the sha256 of every other file
     weights.safetensors  torch state dicts ("lstm.*", "cnn.*") and the learned arrays
+                       ("rf.csp_filters", "ts.references/coef/intercept", "meta.*")
     forest.skops       the Random Forest (skops, loaded with an explicit trusted-type list)
     ensemble.onnx      the whole ensemble as one ONNX graph (optional)
     MODEL_CARD.md      optional documentation (kept when a bundle is re-saved; never parsed)
@@ -38,8 +39,8 @@ TRUSTED_FOREST_TYPES: tuple[str, ...] = ("sklearn.tree._tree.Tree",)
 #: Documentation a bundle folder may hold unlisted (never parsed; still checked for pickles).
 DOC_FILES: tuple[str, ...] = ("MODEL_CARD.md", "README.md")
 #: Members a bundle (safetensors + skops + ONNX) can hold; "ts" needs a matrix logarithm,
-#: which ONNX has no operator for.
-BUNDLED_MEMBERS = ("lstm", "cnn", "rf")
+#: which ONNX has no operator for, so it runs beside the graph (numpy, arrays in safetensors).
+BUNDLED_MEMBERS = ("lstm", "cnn", "rf", "ts")
 _PICKLE_SUFFIXES = (".pkl", ".pickle", ".joblib", ".pt", ".pth", ".ckpt", ".npy.pkl", ".dill")
 
 
@@ -67,6 +68,10 @@ def save_bundle(model, path, metadata: dict | None = None, onnx: bool = True) ->
     for name, member in model.members_.items():
         if name == "rf":
             arrays["rf.csp_filters"] = np.asarray(member.csp_filters_, np.float64)
+        elif name == "ts":
+            from brave_sim.decode.tangent import tangent_arrays
+
+            arrays.update({f"ts.{k}": v for k, v in tangent_arrays(member).items()})
         else:
             for key, tensor in member.module_.state_dict().items():
                 arrays[f"{name}.{key}"] = tensor.detach().cpu().numpy()
@@ -174,6 +179,11 @@ def load_bundle(path):
         if name == "rf":
             member.csp_filters_ = arrays["rf.csp_filters"]
             member.forest_ = _load_forest(path / FOREST)
+        elif name == "ts":
+            from brave_sim.decode.tangent import restore_tangent
+
+            restore_tangent(member, {k[3:]: v for k, v in arrays.items() if k.startswith("ts.")},
+                            classes)
         else:
             member.n_channels_, member.n_samples_ = model.n_channels_, model.n_samples_
             module = member._build(model.n_channels_, model.n_samples_, len(classes))

@@ -9,7 +9,8 @@ import numpy as np
 
 from brave_sim.errors import BraveError
 
-MEMBERS_HELP = "comma-separated subset of lstm,cnn,rf (default: all three, stacked)"
+MEMBERS_HELP = ("comma-separated subset of lstm,cnn,rf,ts (default: lstm,cnn,rf, stacked; "
+                "ts = tangent space + LR, run beside the ONNX graph)")
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
@@ -23,17 +24,27 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-ica", action="store_true", help="skip ICA artifact removal")
     p.add_argument("--window", type=int, default=150, help="window length in samples")
     p.add_argument("--step", type=int, default=25, help="step between training windows")
+    p.add_argument("--tmin", type=float, default=0.5,
+                   help="seconds after each cue where training windows start (0 for whole 4 s trials)")
+    p.add_argument("--val-fraction", type=float, default=0.0,
+                   help="early stopping: hold out this share of the training subjects (0: off; "
+                        "--epochs is then the maximum)")
+    p.add_argument("--patience", type=int, default=None,
+                   help="early stopping: epochs without validation improvement before stopping")
+    p.add_argument("--stack-cv", choices=("trial", "subject"), default="trial",
+                   help="stacking folds of whole trials or whole subjects")
     p.add_argument("--seed", type=int, default=0)
 
 
 def _settings(args):
-    from brave_sim.decode.ensemble import MEMBER_NAMES
+    from brave_sim.decode.bundle import BUNDLED_MEMBERS
     from brave_sim.decode.train import TrainSettings
 
     members = tuple(m.strip() for m in args.members.split(",") if m.strip())
-    bad = [m for m in members if m not in MEMBER_NAMES]
-    if bad or not members:
-        raise BraveError(f"--members {args.members!r} must name some of {', '.join(MEMBER_NAMES)}.")
+    bad = [m for m in members if m not in BUNDLED_MEMBERS]
+    if bad or not members or members == ("ts",):
+        raise BraveError(f"--members {args.members!r} must name some of {', '.join(BUNDLED_MEMBERS)} "
+                         f"(ts only beside another member).")
     try:
         lo, hi = (float(v) for v in args.band.split(","))
     except ValueError:
@@ -42,11 +53,17 @@ def _settings(args):
         raise BraveError(f"--band {args.band!r} needs 0 < LOW < HIGH.")
     if args.epochs < 1 or args.window < 16 or args.step < 1:
         raise BraveError("--epochs, --window (>= 16) and --step must be positive.")
+    if not 0.0 <= args.val_fraction < 0.5 or args.tmin < 0 or (args.patience is not None
+                                                               and args.patience < 1):
+        raise BraveError("--val-fraction must be in [0, 0.5), --tmin >= 0 and --patience >= 1.")
+    ensemble = {"members": members, "epochs": args.epochs,
+                "align": None if args.align == "none" else args.align, "random_state": args.seed}
+    if args.val_fraction > 0:
+        ensemble.update(val_fraction=args.val_fraction, patience=args.patience)
+    if args.stack_cv != "trial":
+        ensemble["stack_cv"] = args.stack_cv
     return TrainSettings(band=(lo, hi), notch=args.notch or None, ica=not args.no_ica,
-                         window=args.window, step=args.step,
-                         ensemble={"members": members, "epochs": args.epochs,
-                                   "align": None if args.align == "none" else args.align,
-                                   "random_state": args.seed})
+                         window=args.window, step=args.step, tmin=args.tmin, ensemble=ensemble)
 
 
 def cmd_train(args) -> int:

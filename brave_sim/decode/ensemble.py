@@ -44,12 +44,19 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
     augment: "mirror" adds every training window mirrored across the midline (left and right
         hemisphere electrodes swapped, "left" <-> "right" labels swapped; needs ch_names).
         Only training folds are augmented; out-of-fold probabilities come from real windows.
+    val_fraction, patience, val_metric: early stopping of the deep members (off at 0.0). Each
+        deep member fit (every stacking fold and the final fit) holds out about val_fraction
+        of ITS training subjects (`subject_ids=`; trials when fewer than 3 subjects), trains up
+        to `epochs` epochs, keeps the best validation epoch's weights ("loss" or
+        "balanced_accuracy"), stopping after `patience` epochs without improvement.
+        `fit_report_` records the epochs chosen.
     """
 
     def __init__(self, sfreq=125.0, ch_names=None, members=MEMBER_NAMES, align=None,
                  align_predict="batch", augment=None, cv=4, epochs=30, batch_size=64, lstm_hidden=64,
                  cnn_filters=16, dropout=0.5, n_estimators=100, n_csp=4, meta_C=1.0,
-                 random_state=0, n_threads=1, stack_cv="trial"):
+                 random_state=0, n_threads=1, stack_cv="trial", val_fraction=0.0, patience=None,
+                 val_metric="loss"):
         self.sfreq = sfreq
         self.ch_names = ch_names
         self.members = members
@@ -68,6 +75,9 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
         self.random_state = random_state
         self.n_threads = n_threads
         self.stack_cv = stack_cv
+        self.val_fraction = val_fraction
+        self.patience = patience
+        self.val_metric = val_metric
 
     # ------------------------------------------------------------ building blocks
     def make_member(self, name: str):
@@ -78,13 +88,13 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
                                   pool=_odd(0.08 * self.sfreq), stride=max(1, round(0.04 * self.sfreq)),
                                   dropout=min(self.dropout, 0.3), epochs=self.epochs,
                                   batch_size=self.batch_size, random_state=self.random_state,
-                                  n_threads=self.n_threads)
+                                  n_threads=self.n_threads, **self._stopping())
         if name == "cnn":
             return CNNClassifier(n_filters=self.cnn_filters, kernel=kernel,
                                  pool=_odd(0.28 * self.sfreq), stride=max(1, round(0.056 * self.sfreq)),
                                  dropout=self.dropout, epochs=self.epochs,
                                  batch_size=self.batch_size, random_state=self.random_state,
-                                 n_threads=self.n_threads)
+                                 n_threads=self.n_threads, **self._stopping())
         if name == "rf":
             return RFClassifier(n_estimators=self.n_estimators, n_csp=self.n_csp,
                                 random_state=self.random_state, n_jobs=self.n_threads)
@@ -95,6 +105,10 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
             from brave_sim.decode.baselines import CSPLDAClassifier
             return CSPLDAClassifier()
         raise ValueError(f"unknown ensemble member {name!r}; choose from {KNOWN_MEMBERS}")
+
+    def _stopping(self) -> dict:
+        return {"val_fraction": self.val_fraction, "patience": self.patience,
+                "val_metric": self.val_metric}
 
     def _check_X(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
@@ -153,25 +167,48 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
             self.stack_fold_ = np.full(len(y), -1)
             for k, (_, test) in enumerate(folds):
                 self.stack_fold_[test] = k
-            oof = [self._out_of_fold(n, Xa, y, folds) for n in names]
+            self.fit_report_ = {"out_of_fold": {}}
+            oof = [self._out_of_fold(n, Xa, y, folds, groups, subject_ids) for n in names]
             self.oof_probabilities_ = np.concatenate(oof, axis=1)
             self.meta_ = LogisticRegression(C=self.meta_C, max_iter=2000).fit(
                 self.oof_probabilities_, y)
-        self.members_ = {n: self.make_member(n).fit(*self._augmented(Xa, y)) for n in names}
+        else:
+            self.fit_report_ = {}
+        self.members_ = {n: self._fit_member(n, Xa, y, groups, subject_ids) for n in names}
+        self.fit_report_["final"] = {n: m.training_report() for n, m in self.members_.items()
+                                     if hasattr(m, "training_report")}
         return self
 
-    def _out_of_fold(self, name, X, y, folds) -> np.ndarray:
+    def _fit_member(self, name, X, y, groups=None, subject_ids=None):
+        """A fresh member fitted on (augmented) windows; deep members also get the trial and
+        subject ids, which their early stopping needs to hold out whole units."""
+        member = self.make_member(name)
+        X, y, groups, subject_ids = self._augmented(X, y, groups, subject_ids)
+        if hasattr(member, "training_report"):
+            return member.fit(X, y, groups=groups, subject_ids=subject_ids)
+        return member.fit(X, y)
+
+    def _out_of_fold(self, name, X, y, folds, groups=None, subject_ids=None) -> np.ndarray:
         """Probabilities of each window from a member that never saw its trial."""
         out = np.zeros((len(y), len(self.classes_)))
+        reports = []
         for train, test in folds:
-            member = self.make_member(name).fit(*self._augmented(X[train], y[train]))
+            member = self._fit_member(name, X[train], y[train],
+                                      None if groups is None else np.asarray(groups)[train],
+                                      None if subject_ids is None else np.asarray(subject_ids)[train])
             cols = np.searchsorted(self.classes_, member.classes_)
             out[np.ix_(test, cols)] = member.predict_proba(X[test])
+            if hasattr(member, "training_report"):
+                rep = member.training_report()
+                reports.append({k: rep[k] for k in ("best_epoch", "epochs_run") if k in rep})
+        if reports:
+            self.fit_report_["out_of_fold"][name] = reports
         return out
 
-    def _augmented(self, X, y):
+    def _augmented(self, X, y, groups=None, subject_ids=None):
+        """Training windows plus their mirror images (augment="mirror"); ids follow the copies."""
         if self.augment is None:
-            return X, y
+            return X, y, groups, subject_ids
         if self.augment != "mirror":
             raise ValueError(f"augment must be 'mirror' or None, not {self.augment!r}")
         if self.ch_names is None:
@@ -179,7 +216,8 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
         perm = mirror_permutation(self.ch_names)
         swap = {"left": "right", "right": "left"}
         y_m = np.asarray([swap.get(str(v), v) for v in y], dtype=y.dtype)
-        return np.concatenate([X, X[:, perm]]), np.concatenate([y, y_m])
+        twice = (lambda ids: None if ids is None else np.concatenate([ids, ids]))
+        return np.concatenate([X, X[:, perm]]), np.concatenate([y, y_m]), twice(groups), twice(subject_ids)
 
     def _splitter(self, groups, y):
         if groups is not None:

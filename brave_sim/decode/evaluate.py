@@ -105,6 +105,15 @@ def _predict_proba(estimator, X, subject_ids=None) -> np.ndarray:
     return np.asarray(estimator.predict_proba(X))
 
 
+def training_report(estimator) -> dict | None:
+    """What a fitted model chose while training (an ensemble's `fit_report_`, a member's
+    `training_report()`), for results.json; None for models that report nothing."""
+    report = getattr(estimator, "fit_report_", None)
+    if report is None and callable(getattr(estimator, "training_report", None)):
+        report = estimator.training_report()
+    return report or None
+
+
 class _FittedMember:
     """One member of a fitted, unaligned BraveEnsemble, scored alone.
 
@@ -122,6 +131,10 @@ class _FittedMember:
 
     def transform(self, X):
         return self.member.transform(np.asarray(X, dtype=np.float64))
+
+    def training_report(self):
+        report = getattr(self.member, "training_report", None)
+        return report() if callable(report) else None
 
 
 def shared_members(models: dict, model_params: dict) -> set[str]:
@@ -379,6 +392,9 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
             c["classes_"] = classes_
             c["fold_rows"].append({"fold": fold.name, **{m: v for m, v in score_predictions(
                 y_te, pred, classes).items() if m != "confusion"}, "n_train_windows": int(len(y_tr))})
+            training = training_report(est)
+            if training:  # e.g. the epochs early stopping chose, and on which held-out subjects
+                c["fold_rows"][-1]["training"] = training
             if k == 0:
                 timing[name] = time_single_window(est, X_te)
             if tsne_max_points and (name not in tsne or len(tsne[name]["y"]) < tsne_max_points):
@@ -410,6 +426,10 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
         entry = {"available": True, **score_predictions(y, pred, classes)}
         uniq, trial_pred = _trial_vote(proba, c["classes_"], trial)
         entry["trial_accuracy"] = float(np.mean(trial_pred == trials.labels[uniq]))
+        trial_subject = np.asarray(trials.subjects)[uniq]
+        trial_hit = trial_pred == trials.labels[uniq]
+        entry["per_subject_trial"] = {str(s): float(np.mean(trial_hit[trial_subject == s]))
+                                      for s in dict.fromkeys(trial_subject)}
         entry["per_fold"] = c["fold_rows"]
         fold_accs = np.array([r["accuracy"] for r in c["fold_rows"]])
         entry["fold_accuracy_mean"], entry["fold_accuracy_std"] = float(fold_accs.mean()), float(fold_accs.std())

@@ -11,6 +11,9 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 from torch import nn
 
+#: What early stopping watches on the validation units.
+VAL_METRICS = ("loss", "balanced_accuracy")
+
 
 # ---------------------------------------------------------------- modules
 class ShallowCNN(nn.Module):
@@ -79,21 +82,57 @@ class _TorchWindowClassifier(ClassifierMixin, BaseEstimator):
     def _build(self, n_channels: int, n_samples: int, n_classes: int) -> nn.Module:
         raise NotImplementedError
 
-    def fit(self, X, y):
+    def fit(self, X, y, groups=None, subject_ids=None):
+        """Train for `epochs` epochs, or, with `val_fraction` > 0, early-stop on held-out units.
+
+        Early stopping holds out about `val_fraction` of the training SUBJECTS (`subject_ids`,
+        when there are at least 3), else of the trials (`groups`), else of contiguous blocks
+        of windows; trains up to `epochs` epochs and keeps the weights of the best validation
+        epoch (`val_metric`: "loss" or "balanced_accuracy"), stopping after `patience` epochs
+        without improvement. Nothing is refitted on the held-out units afterwards.
+        """
         X = _as_windows(X)
         self.classes_, y_idx = np.unique(np.asarray(y), return_inverse=True)
         self.n_channels_, self.n_samples_ = X.shape[1], X.shape[2]
+        if self.val_metric not in VAL_METRICS:
+            raise ValueError(f"val_metric must be one of {VAL_METRICS}, not {self.val_metric!r}")
+        if not 0.0 <= float(self.val_fraction) < 1.0:
+            raise ValueError(f"val_fraction must be in [0, 1), not {self.val_fraction!r}")
+        val = None
+        if self.val_fraction > 0:
+            val, self.val_by_, self.val_units_ = validation_split(
+                y_idx, groups, subject_ids, self.val_fraction, self.random_state)
         threads = torch.get_num_threads()
         torch.set_num_threads(self.n_threads)
         try:
             torch.manual_seed(self.random_state)
             module = self._build(X.shape[1], X.shape[2], len(self.classes_))
-            module.scale.fill_(1.0 / max(float(X.std()), 1e-12))
-            self.module_ = _train(module, X, y_idx, self.epochs, self.batch_size, self.lr,
-                                  self.weight_decay, self.random_state)
+            module.scale.fill_(1.0 / max(float((X if val is None else X[~val]).std()), 1e-12))
+            if val is None:
+                self.module_ = _train(module, X, y_idx, self.epochs, self.batch_size, self.lr,
+                                      self.weight_decay, self.random_state)
+                self.best_epoch_ = self.epochs_run_ = int(self.epochs)
+            else:
+                self.module_, self.val_curve_ = _train(
+                    module, X[~val], y_idx[~val], self.epochs, self.batch_size, self.lr,
+                    self.weight_decay, self.random_state, val=(X[val], y_idx[val]),
+                    patience=self.patience, val_metric=self.val_metric)
+                self.epochs_run_ = len(self.val_curve_)
+                self.best_epoch_ = _best_epoch(self.val_curve_, self.val_metric)
         finally:
             torch.set_num_threads(threads)
         return self
+
+    def training_report(self) -> dict:
+        """What training chose (for results.json): epochs run, best epoch, validation units."""
+        check_is_fitted(self, "module_")
+        report = {"best_epoch": int(self.best_epoch_), "epochs_run": int(self.epochs_run_),
+                  "max_epochs": int(self.epochs)}
+        if getattr(self, "val_curve_", None) is not None and self.val_fraction > 0:
+            report.update(val_by=self.val_by_, val_units=[str(u) for u in self.val_units_],
+                          val_metric=self.val_metric,
+                          best_val=self.val_curve_[self.best_epoch_ - 1][self.val_metric])
+        return report
 
     def _run(self, X, fn):
         check_is_fitted(self, "module_")
@@ -123,7 +162,8 @@ class CNNClassifier(_TorchWindowClassifier):
     """The ensemble's convolutional member (ShallowCNN) as a scikit-learn classifier."""
 
     def __init__(self, n_filters=16, kernel=13, pool=35, stride=7, dropout=0.5, epochs=30,
-                 batch_size=64, lr=1e-3, weight_decay=1e-3, random_state=0, n_threads=1):
+                 batch_size=64, lr=1e-3, weight_decay=1e-3, random_state=0, n_threads=1,
+                 val_fraction=0.0, patience=None, val_metric="loss"):
         self.n_filters = n_filters
         self.kernel = kernel
         self.pool = pool
@@ -135,6 +175,9 @@ class CNNClassifier(_TorchWindowClassifier):
         self.weight_decay = weight_decay
         self.random_state = random_state
         self.n_threads = n_threads
+        self.val_fraction = val_fraction
+        self.patience = patience
+        self.val_metric = val_metric
 
     def _build(self, n_channels, n_samples, n_classes):
         return ShallowCNN(n_channels, n_samples, n_classes, self.n_filters, self.kernel,
@@ -146,7 +189,7 @@ class LSTMClassifier(_TorchWindowClassifier):
 
     def __init__(self, hidden=64, n_filters=16, kernel=13, pool=10, stride=5, dropout=0.3,
                  epochs=30, batch_size=64, lr=2e-3, weight_decay=1e-3, random_state=0,
-                 n_threads=1):
+                 n_threads=1, val_fraction=0.0, patience=None, val_metric="loss"):
         self.hidden = hidden
         self.n_filters = n_filters
         self.kernel = kernel
@@ -159,6 +202,9 @@ class LSTMClassifier(_TorchWindowClassifier):
         self.weight_decay = weight_decay
         self.random_state = random_state
         self.n_threads = n_threads
+        self.val_fraction = val_fraction
+        self.patience = patience
+        self.val_metric = val_metric
 
     def _build(self, n_channels, n_samples, n_classes):
         return PowerLSTM(n_channels, n_classes, self.hidden, self.n_filters, self.kernel,
@@ -173,9 +219,62 @@ def _as_windows(X) -> np.ndarray:
     return np.ascontiguousarray(X)
 
 
+def validation_split(y: np.ndarray, groups=None, subject_ids=None, fraction: float = 0.2,
+                     seed: int = 0):
+    """(mask of validation windows, "subject"|"trial"|"block", held-out unit ids).
+
+    Whole units go to validation: subjects when at least 3 are given (a cross-subject
+    decoder must stop on subjects it never trained on), else trials, else blocks of 20
+    contiguous windows. The draw is seeded and retried until both sides hold every class.
+    """
+    n = len(y)
+    if subject_ids is not None and len(np.unique(subject_ids)) >= 3:
+        units, by = np.asarray(subject_ids), "subject"
+    elif groups is not None and len(np.unique(groups)) >= 3:
+        units, by = np.asarray(groups), "trial"
+    else:
+        units, by = np.arange(n) // 20, "block"
+    unique = np.unique(units)
+    if len(unique) < 2:
+        raise ValueError("early stopping needs at least two subjects, trials or window blocks")
+    n_val = min(len(unique) - 1, max(1, int(round(fraction * len(unique)))))
+    rng = np.random.default_rng(seed)
+    n_classes = len(np.unique(y))
+    for _ in range(50):
+        held = rng.permutation(unique)[:n_val]
+        val = np.isin(units, held)
+        if len(np.unique(y[val])) == n_classes and len(np.unique(y[~val])) == n_classes:
+            return val, by, np.sort(held)
+    raise ValueError("could not hold out validation units that contain every class")
+
+
+def _best_epoch(curve: list[dict], metric: str) -> int:
+    """1-based epoch of the best validation score (lowest loss / highest balanced accuracy;
+    the earliest on ties)."""
+    values = np.array([c[metric] for c in curve])
+    return int(np.argmin(values) if metric == "loss" else np.argmax(values)) + 1
+
+
+def _validate(module: nn.Module, X: np.ndarray, y: np.ndarray, loss_fn) -> dict:
+    from sklearn.metrics import balanced_accuracy_score
+
+    module.eval()
+    with torch.inference_mode():
+        logits = torch.cat([module(torch.from_numpy(X[i:i + 512])) for i in range(0, len(X), 512)])
+        loss = float(loss_fn(logits, torch.from_numpy(y.astype(np.int64))))
+    module.train()
+    pred = logits.argmax(1).numpy()
+    return {"loss": loss, "balanced_accuracy": float(balanced_accuracy_score(y, pred))}
+
+
 def _train(module: nn.Module, X: np.ndarray, y: np.ndarray, epochs: int, batch_size: int,
-           lr: float, weight_decay: float, seed: int) -> nn.Module:
-    """Plain AdamW with a cosine schedule; class-balanced loss; deterministic for a seed."""
+           lr: float, weight_decay: float, seed: int, val=None, patience=None,
+           val_metric: str = "loss"):
+    """Plain AdamW with a cosine schedule; class-balanced loss; deterministic for a seed.
+
+    With `val=(X_val, y_val)`: scores every epoch on it, stops after `patience` epochs without
+    improvement (None: never), restores the best epoch's weights and returns
+    (module, per-epoch validation scores)."""
     xt, yt = torch.from_numpy(X), torch.from_numpy(y.astype(np.int64))
     counts = np.bincount(y, minlength=int(y.max()) + 1).astype(np.float32)
     weight = torch.from_numpy(counts.sum() / np.maximum(counts, 1) / len(counts))
@@ -184,6 +283,8 @@ def _train(module: nn.Module, X: np.ndarray, y: np.ndarray, epochs: int, batch_s
     steps = max(1, epochs * int(np.ceil(len(X) / batch_size)))
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
     gen = torch.Generator().manual_seed(int(seed))
+    curve: list[dict] = []
+    best_state, since_best = None, 0
     module.train()
     for _ in range(epochs):
         order = torch.randperm(len(X), generator=gen)
@@ -195,5 +296,18 @@ def _train(module: nn.Module, X: np.ndarray, y: np.ndarray, epochs: int, batch_s
             loss_fn(module(xt[idx]), yt[idx]).backward()
             opt.step()
             sched.step()
+        if val is None:
+            continue
+        curve.append(_validate(module, val[0], val[1], loss_fn))
+        if _best_epoch(curve, val_metric) == len(curve):
+            best_state = {k: v.detach().clone() for k, v in module.state_dict().items()}
+            since_best = 0
+        else:
+            since_best += 1
+            if patience is not None and since_best >= patience:
+                break
     module.eval()
-    return module
+    if val is None:
+        return module
+    module.load_state_dict(best_state)
+    return module, curve

@@ -5,10 +5,17 @@ The torch part (alignment matrix, the two nets, window statistics and CSP log-va
 exported by torch.onnx; the forest becomes a TreeEnsembleClassifier node; onnx.compose joins them, and the logistic
 regression is appended as MatMul + Add + Softmax. Inputs: "windows" (N, C, T) float32 µV, already
 ICA-cleaned. Outputs: "probabilities" (N, K) and "members" (N, K * n_members).
+
+A tangent-space member ("ts") needs a matrix logarithm, which ONNX lacks: it runs beside the
+graph. The graph then has a second input "ts_probabilities" (N, K), and the model's metadata
+holds the member's arrays as JSON (key "brave.ts": alignment, references, LR weights, exact
+float64); OnnxEnsemble computes them with numpy/pyRiemann and feeds them in, so callers of
+`run` see one engine either way.
 """
 from __future__ import annotations
 
 import io
+import json
 import warnings
 from pathlib import Path
 
@@ -29,8 +36,9 @@ class _TorchPart(nn.Module):
     def __init__(self, ensemble):
         super().__init__()
         self.register_buffer("align", torch.tensor(ensemble.alignment_matrix_, dtype=torch.float32))
-        self.names = list(ensemble.members_)
-        self.nets = nn.ModuleDict({n: m.module_ for n, m in ensemble.members_.items() if n != "rf"})
+        self.names = [n for n in ensemble.members_ if n != "ts"]  # ts runs beside the graph
+        self.nets = nn.ModuleDict({n: m.module_ for n, m in ensemble.members_.items()
+                                   if n not in ("rf", "ts")})
         rf = ensemble.members_.get("rf")
         csp = rf.csp_filters_ if rf is not None else np.zeros((0, ensemble.n_channels_))
         self.register_buffer("csp", torch.tensor(csp, dtype=torch.float32))
@@ -59,21 +67,64 @@ def export_onnx(ensemble, path: str | Path | None = None) -> onnx.ModelProto:
     unsupported = [n for n in ensemble.members_ if n not in BUNDLED_MEMBERS]
     if unsupported:
         raise ValueError(f"ONNX export covers the members {BUNDLED_MEMBERS}, not {unsupported}")
-    torch_model = _torch_graph(ensemble)
     names = list(ensemble.members_)
+    in_graph = [n for n in names if n != "ts"]
+    if not in_graph:
+        raise ValueError("ONNX export needs at least one member besides ts")
+    torch_model = _torch_graph(ensemble)
+    outputs = {n: f"out_{i}" for i, n in enumerate(in_graph)}
     if "rf" in names:
-        model = onnx.compose.merge_models(
-            torch_model, _forest_graph(ensemble),
-            io_map=[(f"out_{names.index('rf')}", "rf_features")])
-        member_outputs = [("rf_probabilities" if n == "rf" else f"out_{i}") for i, n in enumerate(names)]
+        model = onnx.compose.merge_models(torch_model, _forest_graph(ensemble),
+                                          io_map=[(outputs["rf"], "rf_features")])
+        outputs["rf"] = "rf_probabilities"
     else:
         model = torch_model
-        member_outputs = [f"out_{i}" for i in range(len(names))]
+    if "ts" in names:
+        outputs["ts"] = TS_INPUT
+        model.graph.input.append(helper.make_tensor_value_info(
+            TS_INPUT, TensorProto.FLOAT, ["batch", len(ensemble.classes_)]))
+        onnx.helper.set_model_props(model, {TS_METADATA: json.dumps(_tangent_metadata(ensemble))})
+    member_outputs = [outputs[n] for n in names]
     model = _append_meta(model, ensemble, member_outputs)
     onnx.checker.check_model(model)
     if path is not None:
         onnx.save(model, str(path))
     return model
+
+
+TS_INPUT = "ts_probabilities"
+TS_METADATA = "brave.ts"
+
+
+def _tangent_metadata(ensemble) -> dict:
+    """What the ts member needs beside the graph, as JSON (floats round-trip exactly)."""
+    from brave_sim.decode.tangent import tangent_arrays
+
+    ts = ensemble.members_["ts"]
+    return {"params": {k: v for k, v in ts.get_params().items()
+                       if isinstance(v, (int, float, str, type(None), list, tuple))},
+            "classes": [str(c) for c in ts.classes_],
+            "alignment": np.asarray(ensemble.alignment_matrix_, np.float64).tolist(),
+            **{k: v.tolist() for k, v in tangent_arrays(ts).items()}}
+
+
+class TangentBeside:
+    """The ts member's probabilities from the JSON an exported graph carries (numpy/pyRiemann)."""
+
+    def __init__(self, meta: dict):
+        from brave_sim.decode.tangent import TangentSpaceClassifier, restore_tangent
+
+        params = dict(meta["params"])
+        if params.get("bands") is not None:
+            params["bands"] = [tuple(b) for b in params["bands"]]
+        self.alignment = np.asarray(meta["alignment"], np.float64)
+        self.model = restore_tangent(TangentSpaceClassifier(**params),
+                                     {k: np.asarray(meta[k]) for k in ("references", "coef", "intercept")},
+                                     meta["classes"])
+
+    def __call__(self, X) -> np.ndarray:
+        aligned = np.einsum("cd,ndt->nct", self.alignment, np.asarray(X, np.float64))
+        return self.model.predict_proba(aligned).astype(np.float32)
 
 
 def _torch_graph(ensemble) -> onnx.ModelProto:
@@ -192,17 +243,23 @@ class OnnxEnsemble:
         opts.intra_op_num_threads = n_threads
         opts.inter_op_num_threads = 1
         opts.log_severity_level = 3
-        if isinstance(model, onnx.ModelProto):
-            model = model.SerializeToString()
-        elif isinstance(model, Path):
-            model = str(model)
-        self.session = ort.InferenceSession(model, opts, providers=["CPUExecutionProvider"])
+        if isinstance(model, (str, Path)):
+            model = onnx.load(str(model))
+        elif isinstance(model, bytes):
+            model = onnx.load_from_string(model)
+        props = {p.key: p.value for p in model.metadata_props}
+        self.tangent = TangentBeside(json.loads(props[TS_METADATA])) if TS_METADATA in props else None
+        self.session = ort.InferenceSession(model.SerializeToString(), opts,
+                                            providers=["CPUExecutionProvider"])
         self.classes_ = np.asarray(classes)
 
     def run(self, X) -> tuple[np.ndarray, np.ndarray]:
         """(probabilities, member probabilities) for windows (N, C, T)."""
         X = np.ascontiguousarray(X, dtype=np.float32)
-        proba, members = self.session.run(["probabilities", "members"], {"windows": X})
+        feeds = {"windows": X}
+        if self.tangent is not None:
+            feeds[TS_INPUT] = self.tangent(X)
+        proba, members = self.session.run(["probabilities", "members"], feeds)
         return proba, members
 
     def predict_proba(self, X) -> np.ndarray:

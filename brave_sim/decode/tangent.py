@@ -7,8 +7,10 @@ in the tangent space at that common point. A filter bank splits the 8-30 Hz wind
 sub-bands (mu, low beta, high beta) so that a subject's desynchronisation in one band is not
 averaged away by another. Band-limited covariances come from the window's FFT (a band mask,
 i.e. the band's real cross-spectrum summed over its bins), one fixed linear map per band.
-The matrix logarithm has no ONNX operator, so this member is evaluation-only for now: bundles
-and ONNX export refuse it (bundle.BUNDLED_MEMBERS). Each band covariance is shrunk
+The matrix logarithm has no ONNX operator, so in a bundle this member runs BESIDE the ONNX
+graph: its few learned arrays (reference whitening, LR weights) are stored as safetensors
+and JSON (`tangent_arrays` / `restore_tangent`, no pickle), numpy/pyRiemann compute its
+probabilities, and the graph takes them as an extra input. Each band covariance is shrunk
 towards its trace (a 1.2 s window holds only ~2*B*T degrees of freedom per band).
 """
 from __future__ import annotations
@@ -139,3 +141,29 @@ class TangentSpaceClassifier(ClassifierMixin, BaseEstimator):
 
     def predict(self, X, subject_ids=None) -> np.ndarray:
         return self.classes_[self.predict_proba(X, subject_ids).argmax(axis=1)]
+
+
+# ---------------------------------------------------------------- storing without pickle
+def tangent_arrays(clf: TangentSpaceClassifier) -> dict[str, np.ndarray]:
+    """The learned arrays of a fitted classifier that predicts from its fitted reference:
+    "references" (n_bands, ch, ch), "coef", "intercept" (the logistic regression)."""
+    check_is_fitted(clf, "lr_")
+    if clf.recentre == "subject" and clf.recentre_predict != "fitted":
+        raise ValueError("a tangent-space member that re-centres each predicted batch cannot run "
+                         "online; store one with recentre=None or recentre_predict='fitted'")
+    return {"references": np.asarray(clf.references_, np.float64),
+            "coef": np.asarray(clf.lr_.coef_, np.float64),
+            "intercept": np.asarray(clf.lr_.intercept_, np.float64)}
+
+
+def restore_tangent(clf: TangentSpaceClassifier, arrays: dict, classes) -> TangentSpaceClassifier:
+    """Give an unfitted classifier (built with the saved parameters) its stored arrays."""
+    lr = LogisticRegression(C=clf.C)
+    lr.coef_ = np.ascontiguousarray(arrays["coef"], dtype=np.float64)
+    lr.intercept_ = np.ascontiguousarray(arrays["intercept"], dtype=np.float64)
+    lr.classes_ = np.asarray(classes)
+    lr.n_features_in_ = lr.coef_.shape[1]
+    clf.classes_ = np.asarray(classes)
+    clf.references_ = np.ascontiguousarray(arrays["references"], dtype=np.float64)
+    clf.lr_ = lr
+    return clf

@@ -14,6 +14,7 @@ _EXPORTS = {
     "Whisper": "backends", "make_backend": "backends",
     "DEFAULT_BACKEND": "recognizer", "CommandRecognizer": "recognizer",
     "SileroVAD": "vad",
+    "EmbedSpotter": "embed", "SpeechEmbedding": "speech_embedding",
     "FusionRecognizer": "fusion", "SphinxScorer": "sphinx_scores",
     "DEFAULT": "vocabulary", "DEFAULT_VOCABULARY": "vocabulary", "Vocabulary": "vocabulary",
 }

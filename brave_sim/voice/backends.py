@@ -180,13 +180,16 @@ class Whisper:
         return word, float(np.exp(logprob))
 
 
-BACKENDS = ("kws", "fusion", "pocketsphinx", "pocketsphinx-plain", "whisper")
+BACKENDS = ("kws", "embed", "fusion", "pocketsphinx", "pocketsphinx-plain", "whisper")
 
 
 def make_backend(name: str, words, model_dir=None):
     """The back-end called `name`, knowing `words`, or a BraveError naming the choices."""
     if name == "kws":
         return KeywordSpotter(model_dir)
+    if name == "embed":
+        from brave_sim.voice.embed import EmbedSpotter
+        return EmbedSpotter(model_dir)
     if name == "fusion":
         from brave_sim.voice.fusion import FusionRecognizer
         return FusionRecognizer(words, model_dir)

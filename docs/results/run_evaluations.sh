@@ -2,7 +2,8 @@
 # The exact runs behind docs/evaluation.md. Each writes docs/results/<name>/{results.json,*.png}.
 # Usage: docs/results/run_evaluations.sh [stage...]   (stages: s001 mi loso_base loso_all
 #        within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all
-#        loso_epoch_all15; default: all, in that order). CPU only, nice 10.
+#        loso_epoch_all15 loso_epoch_all15_seed1 loso_trial_es loso_trial_es_seed1 loso_window_es;
+#        default: all, in that order). CPU only, nice 10.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 D=${BRAVE_DATA:-../shared/data}/eeg
@@ -107,6 +108,30 @@ stage_loso_epoch_all15_seed1() {  # confirmation of loso_epoch_all15 on five oth
     --title "EEGMMIDB 49 subjects, 5 OTHER folds of unseen subjects (seed 1), aligned, whole-trial epochs, 15 epochs: confirmation run"
 }
 
+# Round 3 (issue 3): early stopping of the deep members on validation SUBJECTS held out of each
+# training fold (20% of its subjects, best validation loss, up to 30 epochs, patience 6): no
+# choice involves a test subject. The paper's three members only (lstm, cnn, rf): bundleable.
+# These settings were fixed before any of these runs; seed 1 is the confirmation run.
+ES="--set ensemble.epochs=30 --set ensemble.val_fraction=0.2 --set ensemble.patience=6 --set ensemble.cv=3 --set ensemble.stack_cv=subject"
+stage_loso_trial_es() {
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 $ES --set 'ensemble.members=["lstm","cnn","rf"]' --sweep none --tsne-points 0 \
+    --out $R/eegmmidb49_loso5_trial_es \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs, lstm+cnn+rf, early stopping on training subjects"
+}
+stage_loso_trial_es_seed1() {  # the same on five other subject folds: confirmation
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 $ES --set 'ensemble.members=["lstm","cnn","rf"]' --sweep none --tsne-points 0 \
+    --seed 1 --out $R/eegmmidb49_loso5_trial_es_seed1 \
+    --title "EEGMMIDB 49 subjects, 5 OTHER folds (seed 1), aligned, whole-trial epochs, lstm+cnn+rf, early stopping: confirmation"
+}
+stage_loso_window_es() {  # the same early stopping on 1.2 s windows (150/75), the folds of loso_stack
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --step 75 $ES --set 'ensemble.members=["lstm","cnn","rf"]' --sweep none --tsne-points 0 \
+    --out $R/eegmmidb49_loso5_window_es \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, 1.2 s windows, lstm+cnn+rf, early stopping on training subjects"
+}
+
 stages=("$@")
-[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15 loso_epoch_all15_seed1)
+[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15 loso_epoch_all15_seed1 loso_trial_es loso_trial_es_seed1 loso_window_es)
 for s in "${stages[@]}"; do echo "=== stage $s $(date -u +%H:%M:%S)"; "stage_$s"; done

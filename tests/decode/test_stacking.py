@@ -65,7 +65,7 @@ def test_bundles_refuse_members_they_cannot_hold(three_subjects, tmp_path):
     from brave_sim.decode.bundle import save_bundle
 
     X, y, groups, _ = three_subjects
-    ens = BraveEnsemble(members=("ts", "rf"), n_estimators=5, cv=2).fit(X, y, groups=groups)
+    ens = BraveEnsemble(members=("csp", "rf"), n_estimators=5, cv=2).fit(X, y, groups=groups)
     with pytest.raises(BraveError, match="cannot be saved in a bundle"):
         save_bundle(ens, tmp_path / "b")
     assert not (tmp_path / "b").exists()

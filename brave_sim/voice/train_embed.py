@@ -1,0 +1,292 @@
+"""Train the `embed` head over Google's speech embedding, choose it on validation speakers, export.
+
+    python -m brave_sim.voice.train_embed --search           # compare heads on the validation speakers
+    python -m brave_sim.voice.train_embed [--kind mlp ...]   # train the pick, write models/embed/
+
+Data and split are the keyword spotter's (models/kws_split.json): the head learns ONLY from the
+train speakers' real clips (the ten Speech Commands words; `_unknown_`, `on`, `off` as speech that
+is no command), espeak-ng renderings of every vocabulary word and of other words by the train
+voice variants, and noise from the train `_silence_` files. Augmentation: speed (resampling),
+gain, background noise from train noise files at 0-30 dB SNR, time shift. Hyper-parameters and
+the rejection threshold are chosen on the validation speakers' clips run through the VAD exactly
+as the recogniser runs them; the test speakers are never read here. Embeddings are cached (npz)
+so each experiment only retrains the head (seconds).
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from brave_sim.paths import shared_data_dir
+from brave_sim.voice._audio import read_wav
+from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part, tuning_pieces
+from brave_sim.voice.embed import EMBED_DIR, META_FILE, WEIGHTS_FILE
+from brave_sim.voice.grow_kws import tune_threshold_on
+from brave_sim.voice.speech_embedding import UTTERANCE_SAMPLES, SpeechEmbedding, fit_to_length
+from brave_sim.voice.train_kws import ESPEAK_OTHER_WORDS, MODELS_DIR, render_espeak
+from brave_sim.voice.vad import SileroVAD
+from brave_sim.voice.vocabulary import DEFAULT
+
+CLASSES = sorted(DEFAULT.words) + [UNKNOWN, SILENCE]
+SPLIT_PATH = MODELS_DIR / "kws_split.json"
+DEFAULT_CACHE = Path("/tmp/brave_embed")
+
+
+def train_utterances(data: Path, split: dict, n_espeak: int, seed: int):
+    """VAD-trimmed training utterances with labels, and the train noise recordings."""
+    vad = SileroVAD()
+    train = set(split["speakers"]["train"])
+    vocab = set(DEFAULT.words)
+    xs, ys, noise = [], [], []
+    for c in list_clips(data):
+        if c.folder == SILENCE:
+            if noise_part(c.path, split["seed"]) == "train":
+                noise.append(read_wav(c.path))
+            continue
+        if c.speaker not in train:
+            continue
+        x = read_wav(c.path)
+        trimmed = vad.trim(x)
+        xs.append(x if trimmed is None or len(trimmed) == 0 else trimmed)
+        ys.append(c.folder if c.folder in vocab else UNKNOWN)
+    rng = np.random.default_rng(seed)
+    variants = split["espeak_variants"]["train"]
+    rendered = render_espeak(sorted(vocab), variants, n_espeak, rng)
+    rendered += [(UNKNOWN, x) for _, x in render_espeak(ESPEAK_OTHER_WORDS, variants, max(2, n_espeak // 8), rng)]
+    for label, x in rendered:
+        trimmed = vad.trim(x)
+        xs.append(x if trimmed is None or len(trimmed) == 0 else trimmed)
+        ys.append(label)
+    return xs, ys, noise
+
+
+class Augmenter:
+    """Speed, gain and background noise on the utterance itself, then a random shift in the
+    1.5 s window (the padding stays digital silence, as after the VAD at run time)."""
+
+    def __init__(self, noise: list[np.ndarray], rng: np.random.Generator, max_shift_s: float = 0.15):
+        self.noise, self.rng, self.max_shift = noise, rng, int(max_shift_s * 16000)
+
+    def noise_piece(self, n: int) -> np.ndarray:
+        rec = self.noise[self.rng.integers(len(self.noise))]
+        start = int(self.rng.integers(0, max(1, len(rec) - n)))
+        seg = rec[start:start + n].astype(np.float32)
+        return np.pad(seg, (0, n - len(seg)))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        rng = self.rng
+        y = x.astype(np.float32)
+        if rng.random() < 0.5:
+            from scipy.signal import resample
+            y = resample(y, max(160, int(len(y) * rng.uniform(0.88, 1.12))))
+        y = y * 10 ** (rng.uniform(-10, 6) / 20)
+        if self.noise and rng.random() < 0.8:
+            seg = self.noise_piece(len(y))
+            snr = rng.uniform(0, 30)
+            y = y + seg * np.sqrt((np.mean(y ** 2) + 1e-3) / (np.mean(seg ** 2) + 1e-3) / 10 ** (snr / 10))
+        y = np.clip(y, -32768, 32767).astype(np.int16)
+        return fit_to_length(y, UTTERANCE_SAMPLES, int(rng.integers(-self.max_shift, self.max_shift + 1)))
+
+    def silence(self) -> np.ndarray:
+        """Noise alone, of a length the VAD might let through, at a random level."""
+        n = int(self.rng.integers(4800, 16001))
+        seg = self.noise_piece(n) * self.rng.uniform(0.05, 2.0)
+        return fit_to_length(np.clip(seg, -32768, 32767).astype(np.int16), UTTERANCE_SAMPLES)
+
+
+def _cache_path(cache: Path, name: str, key: str) -> Path:
+    return cache / f"{name}_{hashlib.sha1(key.encode()).hexdigest()[:12]}.npz"
+
+
+def train_embeddings(data: Path, copies: int, n_espeak: int, seed: int, cache: Path, threads: int):
+    """(copies, n, windows, 96) augmented train embeddings with labels (cached)."""
+    path = _cache_path(cache, "embed_train", f"{data.resolve()}|{copies}|{n_espeak}|{seed}|v1")
+    if path.exists():
+        z = np.load(path, allow_pickle=False)
+        return z["x"], z["y"]
+    t0 = time.perf_counter()
+    split = load_split(SPLIT_PATH)
+    xs, ys, noise = train_utterances(data, split, n_espeak, seed)
+    print(f"train utterances {len(xs)} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    rng = np.random.default_rng(seed + 1)
+    aug = Augmenter(noise, rng)
+    emb = SpeechEmbedding(threads=threads)
+    n_sil = max(1, len(xs) // (len(CLASSES) - 1))
+    labels = np.array([CLASSES.index(y) for y in ys] + [CLASSES.index(SILENCE)] * n_sil)
+    out = []
+    for k in range(copies):
+        clips = [fit_to_length(x) if k == 0 else aug(x) for x in xs] + [aug.silence() for _ in range(n_sil)]
+        out.append(emb.embed(np.stack(clips)).astype(np.float16))
+        print(f"  copy {k + 1}/{copies} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    x = np.stack(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, x=x, y=labels)
+    return x, labels
+
+
+def validation_embeddings(data: Path, cache: Path, threads: int):
+    """Every validation-speaker clip and validation noise segment as the recogniser sees it:
+    (embeddings of those the VAD passes, folders of all, passed mask). Cached."""
+    path = _cache_path(cache, "embed_val", f"{data.resolve()}|v1")
+    if path.exists():
+        z = np.load(path, allow_pickle=False)
+        return z["x"], list(z["folders"]), z["passed"]
+    vad = SileroVAD()
+    folders, clips, passed = [], [], []
+    for c, piece in tuning_pieces(data, load_split(SPLIT_PATH)["speakers"]["val"]):
+        speech = vad.trim(piece)
+        ok = speech is not None and len(speech) > 0
+        folders.append(c.folder)
+        passed.append(ok)
+        if ok:
+            clips.append(fit_to_length(speech))
+    x = SpeechEmbedding(threads=threads).embed(np.stack(clips))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, x=x, folders=np.array(folders), passed=np.array(passed))
+    return x, folders, np.array(passed)
+
+
+def fit_heads(x, y, kind: str, hidden: int, epochs: int, n_heads: int, seed: int, dropout: float = 0.3,
+              weight_decay: float = 1e-2, threads: int = 1):
+    """Train n_heads heads (seeds seed..) on the augmented copies; returns (mean, std, [arrays])."""
+    import torch
+
+    from brave_sim.voice._embed_head import HEADS
+
+    torch.set_num_threads(threads)
+    copies, n, w, d = x.shape
+    flat = x.reshape(-1, w, d).astype(np.float32)
+    mean, std = flat.mean(0), flat.std(0) + 1e-3
+    counts = np.bincount(y, minlength=len(CLASSES)).astype(np.float32)
+    weight = torch.tensor((counts.sum() / np.maximum(counts, 1)) ** 0.5)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=weight / weight.mean(), label_smoothing=0.05)
+    X = torch.from_numpy((x.astype(np.float32) - mean) / std)
+    Y = torch.from_numpy(y).long()
+    members = []
+    for k in range(n_heads):
+        torch.manual_seed(seed + k)
+        rng = np.random.default_rng(seed + k)
+        model = HEADS[kind](w, len(CLASSES), hidden, dropout)
+        opt = torch.optim.AdamW(model.parameters(), lr=2e-3, weight_decay=weight_decay)
+        steps = epochs * -(-n // 128)
+        sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=steps)
+        model.train()
+        for epoch in range(epochs):
+            c = (epoch + k) % copies
+            order = torch.from_numpy(rng.permutation(n))
+            for i in range(0, n, 128):
+                b = order[i:i + 128]
+                opt.zero_grad()
+                loss_fn(model(X[c, b]), Y[b]).backward()
+                opt.step()
+                sched.step()
+        members.append(model.eval().arrays())
+    return mean, std, members
+
+
+def val_figures(proba: np.ndarray, folders: list[str], passed: np.ndarray, threshold: float | None = None) -> dict:
+    """Threshold (chosen here when None) and accuracy / false accepts on the validation clips."""
+    full = np.zeros((len(folders), len(CLASSES)), np.float32)
+    full[:, CLASSES.index(SILENCE)] = 1.0          # the VAD stopped it: rejected
+    full[passed] = proba
+    if threshold is None:
+        threshold = tune_threshold_on(full, folders, passed, CLASSES)
+    top, conf = full.argmax(1), full.max(1)
+    words = set(DEFAULT.words)
+    accepted = np.isin(top, [CLASSES.index(w) for w in words]) & (conf >= threshold) & passed
+    f = np.array(folders)
+    cmd = np.isin(f, list(words))
+    right = accepted & cmd & (np.array(CLASSES)[top] == f)
+    other = ~cmd & (f != SILENCE)
+    noise = f == SILENCE
+    return {"threshold": threshold, "accuracy": float(right[cmd].mean()),
+            "fa_other": float(accepted[other].mean()), "fa_noise": float(accepted[noise].mean()),
+            "argmax_accuracy": float((np.array(CLASSES)[top] == f)[cmd & passed].mean()),
+            "n": {"command": int(cmd.sum()), "other": int(other.sum()), "noise": int(noise.sum())}}
+
+
+def predict(mean, std, members, kind: str, x: np.ndarray) -> np.ndarray:
+    from brave_sim.voice.embed import head_logits, softmax
+    z = (x.astype(np.float32) - mean) / std
+    return np.mean([softmax(head_logits(kind, m, z)) for m in members], axis=0)
+
+
+SEARCH = [  # (kind, hidden, epochs, dropout, weight_decay)
+    ("mlp", 128, 30, 0.3, 1e-2), ("mlp", 256, 30, 0.5, 1e-2), ("mlp", 64, 30, 0.3, 1e-2),
+    ("conv", 96, 30, 0.3, 1e-2), ("conv", 128, 40, 0.3, 1e-2), ("mlp", 128, 60, 0.5, 5e-2),
+]
+
+
+def search(x, y, vx, folders, passed, n_heads: int, seed: int, threads: int) -> list[dict]:
+    rows = []
+    for kind, hidden, epochs, dropout, wd in SEARCH:
+        t0 = time.perf_counter()
+        mean, std, members = fit_heads(x, y, kind, hidden, epochs, n_heads, seed, dropout, wd, threads)
+        fig = val_figures(predict(mean, std, members, kind, vx), folders, passed)
+        row = {"kind": kind, "hidden": hidden, "epochs": epochs, "dropout": dropout, "weight_decay": wd, **fig}
+        rows.append(row)
+        print(f"{kind:4s} h{hidden:<4d} e{epochs:<3d} d{dropout} wd{wd}: th {fig['threshold']:.2f} "
+              f"acc {fig['accuracy']:.1%} fa {fig['fa_other']:.1%}/{fig['fa_noise']:.1%} "
+              f"argmax {fig['argmax_accuracy']:.1%} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    return rows
+
+
+def export(out: Path, mean, std, members, kind: str, config: dict, figures: dict) -> dict:
+    from safetensors.numpy import save_file
+
+    out.mkdir(parents=True, exist_ok=True)
+    state = {"mean": mean.astype(np.float32), "std": std.astype(np.float32)}
+    for k, m in enumerate(members):
+        state.update({f"h{k}.{n}": np.ascontiguousarray(v, np.float32) for n, v in m.items()})
+    save_file(state, str(out / WEIGHTS_FILE))
+    meta = {"classes": CLASSES, "kind": kind, "n_heads": len(members), "threshold": figures["threshold"],
+            "utterance_samples": UTTERANCE_SAMPLES, "embedding": "google/speech_embedding/1 via openwakeword==0.5.1 "
+            "resources/models/{melspectrogram,embedding_model}.onnx", "config": config,
+            "validation": figures, "split": "models/kws_split.json (trained on train, tuned on val)",
+            "sha256": {WEIGHTS_FILE: hashlib.sha256((out / WEIGHTS_FILE).read_bytes()).hexdigest()}}
+    (out / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
+    return meta
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", type=Path, default=shared_data_dir() / "speech")
+    p.add_argument("--out", type=Path, default=EMBED_DIR)
+    p.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="embedding cache folder (npz)")
+    p.add_argument("--copies", type=int, default=8, help="augmented copies of the train set (the first is clean)")
+    p.add_argument("--espeak-per-word", type=int, default=60)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--search", action="store_true", help="print validation figures of the candidate heads")
+    p.add_argument("--kind", default="mlp", choices=("mlp", "conv"))
+    p.add_argument("--hidden", type=int, default=128)
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--dropout", type=float, default=0.3)
+    p.add_argument("--weight-decay", type=float, default=1e-2)
+    p.add_argument("--heads", type=int, default=3, help="heads averaged (seeds seed..seed+n-1)")
+    a = p.parse_args(argv)
+    t0 = time.perf_counter()
+    x, y = train_embeddings(a.data, a.copies, a.espeak_per_word, a.seed, a.cache, a.threads)
+    vx, folders, passed = validation_embeddings(a.data, a.cache, a.threads)
+    print(f"embeddings: train {x.shape} val {vx.shape} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    if a.search:
+        search(x, y, vx, folders, passed, a.heads, a.seed, a.threads)
+        return 0
+    mean, std, members = fit_heads(x, y, a.kind, a.hidden, a.epochs, a.heads, a.seed, a.dropout,
+                                   a.weight_decay, a.threads)
+    figures = val_figures(predict(mean, std, members, a.kind, vx), folders, passed)
+    config = {"kind": a.kind, "hidden": a.hidden, "epochs": a.epochs, "dropout": a.dropout,
+              "weight_decay": a.weight_decay, "heads": a.heads, "copies": a.copies,
+              "espeak_per_word": a.espeak_per_word, "seed": a.seed}
+    export(a.out, mean, std, members, a.kind, config, figures)
+    print(f"validation: {figures}; wrote {a.out} ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

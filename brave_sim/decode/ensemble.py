@@ -50,13 +50,16 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
         to `epochs` epochs, keeps the best validation epoch's weights ("loss" or
         "balanced_accuracy"), stopping after `patience` epochs without improvement.
         `fit_report_` records the epochs chosen.
+    jitter_scale, jitter_noise: training-time augmentation of the deep members' batches
+        (off at 0.0): amplitude times U(1 - s, 1 + s) per window, white noise of n times the
+        training data's standard deviation.
     """
 
     def __init__(self, sfreq=125.0, ch_names=None, members=MEMBER_NAMES, align=None,
                  align_predict="batch", augment=None, cv=4, epochs=30, batch_size=64, lstm_hidden=64,
                  cnn_filters=16, dropout=0.5, n_estimators=100, n_csp=4, meta_C=1.0,
                  random_state=0, n_threads=1, stack_cv="trial", val_fraction=0.0, patience=None,
-                 val_metric="loss"):
+                 val_metric="loss", jitter_scale=0.0, jitter_noise=0.0):
         self.sfreq = sfreq
         self.ch_names = ch_names
         self.members = members
@@ -78,6 +81,8 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
         self.val_fraction = val_fraction
         self.patience = patience
         self.val_metric = val_metric
+        self.jitter_scale = jitter_scale
+        self.jitter_noise = jitter_noise
 
     # ------------------------------------------------------------ building blocks
     def make_member(self, name: str):
@@ -108,7 +113,8 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
 
     def _stopping(self) -> dict:
         return {"val_fraction": self.val_fraction, "patience": self.patience,
-                "val_metric": self.val_metric}
+                "val_metric": self.val_metric, "jitter_scale": self.jitter_scale,
+                "jitter_noise": self.jitter_noise}
 
     def _check_X(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)

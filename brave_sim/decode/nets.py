@@ -108,15 +108,16 @@ class _TorchWindowClassifier(ClassifierMixin, BaseEstimator):
             torch.manual_seed(self.random_state)
             module = self._build(X.shape[1], X.shape[2], len(self.classes_))
             module.scale.fill_(1.0 / max(float((X if val is None else X[~val]).std()), 1e-12))
+            jitter = (float(self.jitter_scale), float(self.jitter_noise))
             if val is None:
                 self.module_ = _train(module, X, y_idx, self.epochs, self.batch_size, self.lr,
-                                      self.weight_decay, self.random_state)
+                                      self.weight_decay, self.random_state, jitter=jitter)
                 self.best_epoch_ = self.epochs_run_ = int(self.epochs)
             else:
                 self.module_, self.val_curve_ = _train(
                     module, X[~val], y_idx[~val], self.epochs, self.batch_size, self.lr,
                     self.weight_decay, self.random_state, val=(X[val], y_idx[val]),
-                    patience=self.patience, val_metric=self.val_metric)
+                    patience=self.patience, val_metric=self.val_metric, jitter=jitter)
                 self.epochs_run_ = len(self.val_curve_)
                 self.best_epoch_ = _best_epoch(self.val_curve_, self.val_metric)
         finally:
@@ -163,7 +164,8 @@ class CNNClassifier(_TorchWindowClassifier):
 
     def __init__(self, n_filters=16, kernel=13, pool=35, stride=7, dropout=0.5, epochs=30,
                  batch_size=64, lr=1e-3, weight_decay=1e-3, random_state=0, n_threads=1,
-                 val_fraction=0.0, patience=None, val_metric="loss"):
+                 val_fraction=0.0, patience=None, val_metric="loss", jitter_scale=0.0,
+                 jitter_noise=0.0):
         self.n_filters = n_filters
         self.kernel = kernel
         self.pool = pool
@@ -178,6 +180,8 @@ class CNNClassifier(_TorchWindowClassifier):
         self.val_fraction = val_fraction
         self.patience = patience
         self.val_metric = val_metric
+        self.jitter_scale = jitter_scale
+        self.jitter_noise = jitter_noise
 
     def _build(self, n_channels, n_samples, n_classes):
         return ShallowCNN(n_channels, n_samples, n_classes, self.n_filters, self.kernel,
@@ -189,7 +193,8 @@ class LSTMClassifier(_TorchWindowClassifier):
 
     def __init__(self, hidden=64, n_filters=16, kernel=13, pool=10, stride=5, dropout=0.3,
                  epochs=30, batch_size=64, lr=2e-3, weight_decay=1e-3, random_state=0,
-                 n_threads=1, val_fraction=0.0, patience=None, val_metric="loss"):
+                 n_threads=1, val_fraction=0.0, patience=None, val_metric="loss",
+                 jitter_scale=0.0, jitter_noise=0.0):
         self.hidden = hidden
         self.n_filters = n_filters
         self.kernel = kernel
@@ -205,6 +210,8 @@ class LSTMClassifier(_TorchWindowClassifier):
         self.val_fraction = val_fraction
         self.patience = patience
         self.val_metric = val_metric
+        self.jitter_scale = jitter_scale
+        self.jitter_noise = jitter_noise
 
     def _build(self, n_channels, n_samples, n_classes):
         return PowerLSTM(n_channels, n_classes, self.hidden, self.n_filters, self.kernel,
@@ -269,12 +276,15 @@ def _validate(module: nn.Module, X: np.ndarray, y: np.ndarray, loss_fn) -> dict:
 
 def _train(module: nn.Module, X: np.ndarray, y: np.ndarray, epochs: int, batch_size: int,
            lr: float, weight_decay: float, seed: int, val=None, patience=None,
-           val_metric: str = "loss"):
+           val_metric: str = "loss", jitter=(0.0, 0.0)):
     """Plain AdamW with a cosine schedule; class-balanced loss; deterministic for a seed.
 
     With `val=(X_val, y_val)`: scores every epoch on it, stops after `patience` epochs without
     improvement (None: never), restores the best epoch's weights and returns
-    (module, per-epoch validation scores)."""
+    (module, per-epoch validation scores).
+    `jitter=(scale, noise)`: training-time augmentation of each batch (0, 0: none, and no random
+    draw): every window's amplitude times U(1 - scale, 1 + scale), plus white noise of `noise`
+    times the training data's standard deviation. Validation windows are never jittered."""
     xt, yt = torch.from_numpy(X), torch.from_numpy(y.astype(np.int64))
     counts = np.bincount(y, minlength=int(y.max()) + 1).astype(np.float32)
     weight = torch.from_numpy(counts.sum() / np.maximum(counts, 1) / len(counts))
@@ -283,6 +293,7 @@ def _train(module: nn.Module, X: np.ndarray, y: np.ndarray, epochs: int, batch_s
     steps = max(1, epochs * int(np.ceil(len(X) / batch_size)))
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
     gen = torch.Generator().manual_seed(int(seed))
+    x_std = float(xt.std()) if jitter[1] > 0 else 0.0
     curve: list[dict] = []
     best_state, since_best = None, 0
     module.train()
@@ -292,8 +303,13 @@ def _train(module: nn.Module, X: np.ndarray, y: np.ndarray, epochs: int, batch_s
             idx = order[i:i + batch_size]
             if len(idx) < 2:  # batch norm needs two samples
                 continue
+            xb = xt[idx]
+            if jitter[0] > 0:
+                xb = xb * (1 + jitter[0] * (2 * torch.rand(len(idx), 1, 1, generator=gen) - 1))
+            if jitter[1] > 0:
+                xb = xb + jitter[1] * x_std * torch.randn(xb.shape, generator=gen)
             opt.zero_grad()
-            loss_fn(module(xt[idx]), yt[idx]).backward()
+            loss_fn(module(xb), yt[idx]).backward()
             opt.step()
             sched.step()
         if val is None:

@@ -1,7 +1,7 @@
 """Back-end `embed`: Google's pretrained speech embedding + a small head trained here.
 
 The embedding (speech_embedding.py) carries what a large speech corpus taught it about speech;
-the head (models/embed/: embed.safetensors weights, embed.json classes, threshold, hashes) only
+the head (models/embed/: embed.safetensors weights in float16, embed.json classes, threshold, hashes) only
 learns our vocabulary from the development speakers. Rejection as the keyword spotter: the top
 class is `_unknown_` / `_silence_`, or its softmax is under the threshold chosen on the
 validation speakers. The head's forward pass is numpy, so inference needs no torch.
@@ -68,7 +68,8 @@ class EmbedHead:
         self.members = []
         for k in range(int(self.meta["n_heads"])):
             prefix = f"h{k}."
-            self.members.append({n[len(prefix):]: v for n, v in state.items() if n.startswith(prefix)})
+            self.members.append({n[len(prefix):]: v.astype(np.float32) for n, v in state.items()
+                                 if n.startswith(prefix)})
         self.kind: str = self.meta["kind"]
         self.classes: list[str] = list(self.meta["classes"])
 

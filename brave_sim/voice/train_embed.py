@@ -129,6 +129,51 @@ def train_embeddings(data: Path, copies: int, n_espeak: int, seed: int, cache: P
     return x, labels
 
 
+def extra_other_words() -> list[str]:
+    """More words that are no command, for espeak-ng to say: pocketsphinx's garbage list
+    (common English words) minus every vocabulary word and the words train_kws already uses."""
+    from brave_sim.voice.backends import PocketSphinx
+    skip = set(DEFAULT.words) | set(ESPEAK_OTHER_WORDS)
+    return sorted(set(PocketSphinx.GARBAGE) - skip)
+
+
+def extra_unknown_embeddings(copies: int, per_word: int, seed: int, cache: Path, noise, threads: int):
+    """(copies, m, windows, 96) espeak-ng renderings of extra_other_words() by the train voice
+    variants, augmented like the train set (cached): many more examples of speech that is no command."""
+    words = extra_other_words()
+    path = _cache_path(cache, "embed_extra", f"{copies}|{per_word}|{seed}|{','.join(words)}|v1")
+    if path.exists():
+        return np.load(path, allow_pickle=False)["x"]
+    vad = SileroVAD()
+    rng = np.random.default_rng(seed + 2)
+    variants = load_split(SPLIT_PATH)["espeak_variants"]["train"]
+    xs = []
+    for _, x in render_espeak(words, variants, per_word, rng):
+        trimmed = vad.trim(x)
+        xs.append(x if trimmed is None or len(trimmed) == 0 else trimmed)
+    aug = Augmenter(noise, np.random.default_rng(seed + 3))
+    emb = SpeechEmbedding(threads=threads)
+    x = np.stack([emb.embed(np.stack([fit_to_length(u) if k == 0 else aug(u) for u in xs])).astype(np.float16)
+                  for k in range(copies)])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, x=x)
+    return x
+
+
+def train_noise(data: Path) -> list[np.ndarray]:
+    split = load_split(SPLIT_PATH)
+    return [read_wav(c.path) for c in list_clips(data)
+            if c.folder == SILENCE and noise_part(c.path, split["seed"]) == "train"]
+
+
+def train_speakers(data: Path, n: int) -> np.ndarray:
+    """The speaker of each row of train_embeddings (None for espeak-ng and noise rows): the
+    real clips come first, in list_clips order, exactly as train_utterances reads them."""
+    train = set(load_split(SPLIT_PATH)["speakers"]["train"])
+    real = [c.speaker for c in list_clips(data) if c.folder != SILENCE and c.speaker in train]
+    return np.array(real + [""] * (n - len(real)))
+
+
 def validation_embeddings(data: Path, cache: Path, threads: int):
     """Every validation-speaker clip and validation noise segment as the recogniser sees it:
     (embeddings of those the VAD passes, folders of all, passed mask). Cached."""
@@ -152,7 +197,7 @@ def validation_embeddings(data: Path, cache: Path, threads: int):
 
 
 def fit_heads(x, y, kind: str, hidden: int, epochs: int, n_heads: int, seed: int, dropout: float = 0.3,
-              weight_decay: float = 1e-2, threads: int = 1):
+              weight_decay: float = 1e-2, threads: int = 1, unknown_weight: float = 1.0):
     """Train n_heads heads (seeds seed..) on the augmented copies; returns (mean, std, [arrays])."""
     import torch
 
@@ -163,8 +208,10 @@ def fit_heads(x, y, kind: str, hidden: int, epochs: int, n_heads: int, seed: int
     flat = x.reshape(-1, w, d).astype(np.float32)
     mean, std = flat.mean(0), flat.std(0) + 1e-3
     counts = np.bincount(y, minlength=len(CLASSES)).astype(np.float32)
-    weight = torch.tensor((counts.sum() / np.maximum(counts, 1)) ** 0.5)
-    loss_fn = torch.nn.CrossEntropyLoss(weight=weight / weight.mean(), label_smoothing=0.05)
+    weight = (counts.sum() / np.maximum(counts, 1)) ** 0.5
+    weight[CLASSES.index(UNKNOWN)] *= unknown_weight   # > 1: other speech costs more when taken for a word
+    weight = torch.tensor(weight / weight.mean(), dtype=torch.float32)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=weight, label_smoothing=0.05)
     X = torch.from_numpy((x.astype(np.float32) - mean) / std)
     Y = torch.from_numpy(y).long()
     members = []
@@ -216,6 +263,30 @@ def predict(mean, std, members, kind: str, x: np.ndarray) -> np.ndarray:
     return np.mean([softmax(head_logits(kind, m, z)) for m in members], axis=0)
 
 
+def out_of_fold(x, y, speakers, kind: str, hidden: int, epochs: int, dropout: float, wd: float,
+                n_heads: int, seed: int, folds: int = 5, extra=None, unknown_weight: float = 1.0):
+    """Speaker-grouped cross-validation over the TRAIN speakers: each fold's real clips scored
+    (clean copy) by heads trained on the other folds (+ all espeak-ng and noise rows).
+    Returns (probabilities, folders) of the real train clips: 5x more non-command speech than
+    the validation speakers hold, to choose the rejection threshold on."""
+    ids = sorted(set(speakers) - {""})
+    fold_of = {s: i % folds for i, s in enumerate(np.random.default_rng(seed).permutation(ids))}
+    fold = np.array([fold_of.get(s, -1) for s in speakers])
+    probs, folders = [], []
+    for k in range(folds):
+        keep = fold != k
+        xt, yt = x[:, keep], y[keep]
+        if extra is not None:
+            xt = np.concatenate([xt, extra], axis=1)
+            yt = np.concatenate([yt, np.full(extra.shape[1], CLASSES.index(UNKNOWN))])
+        mean, std, members = fit_heads(xt, yt, kind, hidden, epochs, n_heads, seed, dropout, wd,
+                                       unknown_weight=unknown_weight)
+        rows = fold == k
+        probs.append(predict(mean, std, [as_stored(m) for m in members], kind, x[0, rows]))
+        folders += [CLASSES[i] for i in y[rows]]
+    return np.concatenate(probs), folders
+
+
 SEARCH = [  # (kind, hidden, epochs, dropout, weight_decay)
     ("mlp", 128, 30, 0.3, 1e-2), ("mlp", 256, 30, 0.5, 1e-2), ("mlp", 64, 30, 0.3, 1e-2),
     ("conv", 96, 30, 0.3, 1e-2), ("conv", 128, 40, 0.3, 1e-2), ("mlp", 128, 60, 0.5, 5e-2),
@@ -236,20 +307,26 @@ def search(x, y, vx, folders, passed, n_heads: int, seed: int, threads: int) -> 
     return rows
 
 
+def as_stored(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The head's weights as they ship: float16 on disk (half the size), float32 in use."""
+    return {n: v.astype(np.float16).astype(np.float32) for n, v in arrays.items()}
+
+
 def export(out: Path, mean, std, members, kind: str, config: dict, figures: dict) -> dict:
     from safetensors.numpy import save_file
 
     out.mkdir(parents=True, exist_ok=True)
     state = {"mean": mean.astype(np.float32), "std": std.astype(np.float32)}
     for k, m in enumerate(members):
-        state.update({f"h{k}.{n}": np.ascontiguousarray(v, np.float32) for n, v in m.items()})
+        state.update({f"h{k}.{n}": np.ascontiguousarray(v, np.float16) for n, v in m.items()})
     save_file(state, str(out / WEIGHTS_FILE))
     meta = {"classes": CLASSES, "kind": kind, "n_heads": len(members), "threshold": figures["threshold"],
             "utterance_samples": UTTERANCE_SAMPLES, "embedding": "google/speech_embedding/1 via openwakeword==0.5.1 "
             "resources/models/{melspectrogram,embedding_model}.onnx", "config": config,
-            "validation": figures, "split": "models/kws_split.json (trained on train, tuned on val)",
+            "figures": figures, "split": "models/kws_split.json (trained on train, tuned on val)",
             "sha256": {WEIGHTS_FILE: hashlib.sha256((out / WEIGHTS_FILE).read_bytes()).hexdigest()}}
     (out / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
+    (out / WEIGHTS_FILE).chmod(0o644)
     return meta
 
 
@@ -264,11 +341,15 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--search", action="store_true", help="print validation figures of the candidate heads")
     p.add_argument("--kind", default="mlp", choices=("mlp", "conv"))
-    p.add_argument("--hidden", type=int, default=128)
-    p.add_argument("--epochs", type=int, default=30)
-    p.add_argument("--dropout", type=float, default=0.3)
+    p.add_argument("--hidden", type=int, default=512)
+    p.add_argument("--epochs", type=int, default=40)
+    p.add_argument("--dropout", type=float, default=0.6)
     p.add_argument("--weight-decay", type=float, default=1e-2)
     p.add_argument("--heads", type=int, default=3, help="heads averaged (seeds seed..seed+n-1)")
+    p.add_argument("--unknown-weight", type=float, default=8.0,
+                   help="extra loss weight of the _unknown_ class (chosen by cross-validation: 8)")
+    p.add_argument("--cv-folds", type=int, default=5,
+                   help="choose the threshold on out-of-fold train-speaker clips + validation (0: validation only)")
     a = p.parse_args(argv)
     t0 = time.perf_counter()
     x, y = train_embeddings(a.data, a.copies, a.espeak_per_word, a.seed, a.cache, a.threads)
@@ -278,13 +359,32 @@ def main(argv=None) -> int:
         search(x, y, vx, folders, passed, a.heads, a.seed, a.threads)
         return 0
     mean, std, members = fit_heads(x, y, a.kind, a.hidden, a.epochs, a.heads, a.seed, a.dropout,
-                                   a.weight_decay, a.threads)
-    figures = val_figures(predict(mean, std, members, a.kind, vx), folders, passed)
+                                   a.weight_decay, a.threads, a.unknown_weight)
+    members = [as_stored(m) for m in members]  # the threshold is chosen on the weights that ship
+    pv = predict(mean, std, members, a.kind, vx)
+    figures = {"validation_at_own_threshold": val_figures(pv, folders, passed)}
+    if a.cv_folds:
+        # the rejection threshold on a pool 6x the validation speakers' other speech: out-of-fold
+        # scores of the train speakers' real clips + the validation clips (never a test speaker)
+        po, fo = out_of_fold(x, y, train_speakers(a.data, len(y)), a.kind, a.hidden, a.epochs, a.dropout,
+                             a.weight_decay, a.heads, a.seed, a.cv_folds, unknown_weight=a.unknown_weight)
+        full_v = np.zeros((len(folders), len(CLASSES)), np.float32)
+        full_v[:, CLASSES.index(SILENCE)] = 1.0
+        full_v[passed] = pv
+        ok = np.concatenate([np.ones(len(fo), bool), passed])
+        pooled = val_figures(np.concatenate([po, full_v])[ok], list(fo) + list(folders), ok)
+        figures["pooled_out_of_fold_and_validation"] = pooled
+        figures["out_of_fold_at_pooled_threshold"] = val_figures(po, fo, np.ones(len(fo), bool), pooled["threshold"])
+        figures["validation"] = val_figures(pv, folders, passed, pooled["threshold"])
+    else:
+        figures["validation"] = figures["validation_at_own_threshold"]
+    figures["threshold"] = figures["validation"]["threshold"]
     config = {"kind": a.kind, "hidden": a.hidden, "epochs": a.epochs, "dropout": a.dropout,
-              "weight_decay": a.weight_decay, "heads": a.heads, "copies": a.copies,
-              "espeak_per_word": a.espeak_per_word, "seed": a.seed}
+              "weight_decay": a.weight_decay, "unknown_weight": a.unknown_weight, "heads": a.heads,
+              "copies": a.copies, "espeak_per_word": a.espeak_per_word, "seed": a.seed, "cv_folds": a.cv_folds}
     export(a.out, mean, std, members, a.kind, config, figures)
-    print(f"validation: {figures}; wrote {a.out} ({time.perf_counter() - t0:.0f} s)")
+    print(json.dumps(figures, indent=1))
+    print(f"threshold {figures['threshold']:.2f}; wrote {a.out} ({time.perf_counter() - t0:.0f} s)")
     return 0
 
 

@@ -2,7 +2,8 @@
 # The exact runs behind docs/evaluation.md. Each writes docs/results/<name>/{results.json,*.png}.
 # Usage: docs/results/run_evaluations.sh [stage...]   (stages: s001 mi loso_base loso_all
 #        within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all
-#        loso_epoch_all15 loso_epoch_all15_seed1 loso_trial_es loso_trial_es_seed1 loso_window_es;
+#        loso_epoch_all15 loso_epoch_all15_seed1 loso_trial_es loso_trial_es_seed1 loso_window_es
+#        loso_trial_es_cnn_rf_ts loso_trial_es_cnn_rf_ts_seed1 loso_window_es_jitter;
 #        default: all, in that order). CPU only, nice 10.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -131,7 +132,29 @@ stage_loso_window_es() {  # the same early stopping on 1.2 s windows (150/75), t
     --out $R/eegmmidb49_loso5_window_es \
     --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, 1.2 s windows, lstm+cnn+rf, early stopping on training subjects"
 }
+# Decided after the seed-0 run above had shown the LSTM useless on whole trials (best validation
+# epoch 1-3, 0.517), before looking at any of these: the bundleable stack without the LSTM,
+# with the tangent-space member (it runs beside the ONNX graph), on both partitions.
+stage_loso_trial_es_cnn_rf_ts() {
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 $ES --set 'ensemble.members=["cnn","rf","ts"]' --sweep none --tsne-points 0 \
+    --out $R/eegmmidb49_loso5_trial_es_cnn_rf_ts \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs, cnn+rf+ts, early stopping"
+}
+stage_loso_trial_es_cnn_rf_ts_seed1() {
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --window 500 --step 500 $ES --set 'ensemble.members=["cnn","rf","ts"]' --sweep none --tsne-points 0 \
+    --seed 1 --out $R/eegmmidb49_loso5_trial_es_cnn_rf_ts_seed1 \
+    --title "EEGMMIDB 49 subjects, 5 OTHER folds (seed 1), aligned, whole-trial epochs, cnn+rf+ts, early stopping"
+}
+stage_loso_window_es_jitter() {  # loso_window_es + training-time jitter (amplitude x U(0.8, 1.2), noise 0.1 sd)
+  $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
+    --step 75 $ES --set ensemble.jitter_scale=0.2 --set ensemble.jitter_noise=0.1 \
+    --set 'ensemble.members=["lstm","cnn","rf"]' --sweep none --tsne-points 0 \
+    --out $R/eegmmidb49_loso5_window_es_jitter \
+    --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, 1.2 s windows, lstm+cnn+rf, early stopping + jitter"
+}
 
 stages=("$@")
-[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15 loso_epoch_all15_seed1 loso_trial_es loso_trial_es_seed1 loso_window_es)
+[ ${#stages[@]} -gt 0 ] || stages=(s001 mi loso_base loso_all within_base synth artifacts within_all loso_stack loso_epoch loso_epoch_all loso_epoch_all15 loso_epoch_all15_seed1 loso_trial_es loso_trial_es_seed1 loso_window_es loso_trial_es_cnn_rf_ts loso_trial_es_cnn_rf_ts_seed1 loso_window_es_jitter)
 for s in "${stages[@]}"; do echo "=== stage $s $(date -u +%H:%M:%S)"; "stage_$s"; done

@@ -103,3 +103,16 @@ def test_bad_early_stopping_settings_are_refused(six_subjects):
         CNNClassifier(epochs=1, val_fraction=0.2, val_metric="auc").fit(X, y)
     with pytest.raises(ValueError, match="val_fraction"):
         CNNClassifier(epochs=1, val_fraction=1.5).fit(X, y)
+
+
+def test_jitter_augmentation_is_seeded_and_off_by_default(six_subjects):
+    X, y, _, _ = six_subjects
+    plain = CNNClassifier(n_filters=4, epochs=2).fit(X, y).predict_proba(X[:8])
+    off = CNNClassifier(n_filters=4, epochs=2, jitter_scale=0.0, jitter_noise=0.0).fit(X, y)
+    np.testing.assert_array_equal(off.predict_proba(X[:8]), plain)
+    a = CNNClassifier(n_filters=4, epochs=2, jitter_scale=0.2, jitter_noise=0.1).fit(X, y)
+    b = CNNClassifier(n_filters=4, epochs=2, jitter_scale=0.2, jitter_noise=0.1).fit(X, y)
+    np.testing.assert_array_equal(a.predict_proba(X[:8]), b.predict_proba(X[:8]))
+    assert not np.allclose(a.predict_proba(X[:8]), plain)
+    ens = BraveEnsemble(members=("cnn",), jitter_scale=0.2, jitter_noise=0.1)
+    assert ens.make_member("cnn").jitter_noise == 0.1

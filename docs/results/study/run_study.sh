@@ -10,12 +10,33 @@ export MUJOCO_GL=${MUJOCO_GL:-egl} RAY_USAGE_STATS_ENABLED=0
 BRAVE=${BRAVE:-.venv/bin/brave}
 OUT=${OUT:-runs/study}
 WORKERS=${WORKERS:-2}
+# Another voice evaluation for every sweep: VOICE_EVAL is read like the scenarios' own
+# voice.eval_file (relative to scenarios/), e.g. ../docs/results/voice/embed_test/voice_eval.json.
+# It is copied once into $OUT (the sweeps read that copy, so a file rewritten mid-run cannot mix
+# two rate sets) and next to each study's results as voice_eval_used.json. Empty: the scenarios'
+# own file (kws). SUFFIX names the output folders apart (e.g. _embed keeps the kws-rate results).
+VOICE_EVAL=${VOICE_EVAL:-}
+SUFFIX=${SUFFIX:-}
+# the cells re-run on fresh seeds: pick them from the matching grid first
+SYN_BEST_KA=${SYN_BEST_KA:-0.01,0.02} SYN_BEST_KH=${SYN_BEST_KH:-0.12}
+REP_BEST_KA=${REP_BEST_KA:-0.01,0.02} REP_BEST_KH=${REP_BEST_KH:-0.12}
 which=${1:-all}
 
+VOICE=()
+if [[ -n $VOICE_EVAL ]]; then
+  src=$VOICE_EVAL; [[ $src = /* ]] || src=scenarios/$src
+  [ -f "$src" ] || { echo "VOICE_EVAL: $src does not exist" >&2; exit 2; }
+  mkdir -p "$OUT"
+  snapshot="$OUT/voice_eval$SUFFIX.json"
+  cp "$src" "$snapshot"
+  VOICE=(--set "voice__eval_file=$(realpath "$snapshot")")
+fi
+
 run() {  # name, scenario, extra args...
-  local name=$1 scenario=$2; shift 2
-  nice -n 10 $BRAVE sweep "$scenario" --out "$OUT/$name" --keep-episodes --workers "$WORKERS" "$@"
+  local name=$1$SUFFIX scenario=$2; shift 2
+  nice -n 10 $BRAVE sweep "$scenario" --out "$OUT/$name" --keep-episodes --workers "$WORKERS" "$@" "${VOICE[@]}"
   mkdir -p "docs/results/study/$name"
+  [[ -n $VOICE_EVAL ]] && cp "$snapshot" "docs/results/study/$name/voice_eval_used.json"
   # the loop's own count of the HITL gain (whole-action cancellation), per gain pair
   .venv/bin/python docs/results/study/online_gap/hitl_gain.py "$OUT/$name/episodes" \
       > "docs/results/study/$name/hitl_gain_loop.json"
@@ -51,34 +72,34 @@ if [[ $which == all || $which == voice_alone ]]; then
 fi
 if [[ $which == all || $which == synthetic_best ]]; then
   # the best decoder cells of the synthetic grid again, 3 fresh seeds per subject
-  run synthetic_best scenarios/sweep_synthetic.toml --ka 0.01,0.02 --kh 0.12 --seeds 3 --base-seed 100
+  run synthetic_best scenarios/sweep_synthetic.toml --ka "$SYN_BEST_KA" --kh "$SYN_BEST_KH" --seeds 3 --base-seed 100
 fi
 if [[ $which == all || $which == synthetic_threshold ]]; then
   # a stricter decoder threshold (fewer false movements at rest; the grid used 0.45 / 0.05)
   for th in 0.55 0.65; do
     nice -n 10 $BRAVE sweep scenarios/sweep_synthetic.toml --ka 0.01,0.02 --kh 0.12 --seeds 1 \
-        --set decoder__threshold=$th --out "$OUT/syn_th$th" --workers "$WORKERS"
-    mkdir -p "docs/results/study/synthetic_threshold/th$th"
-    cp "$OUT/syn_th$th"/{summary.json,sweep.csv} "docs/results/study/synthetic_threshold/th$th/"
+        --set decoder__threshold=$th --out "$OUT/syn_th$th$SUFFIX" --workers "$WORKERS" "${VOICE[@]}"
+    mkdir -p "docs/results/study/synthetic_threshold$SUFFIX/th$th"
+    cp "$OUT/syn_th$th$SUFFIX"/{summary.json,sweep.csv} "docs/results/study/synthetic_threshold$SUFFIX/th$th/"
   done
   # threshold 0.65 on fresh seeds, synthetic cohort and replayed EEG
   for pair in "syn_th0.65_fresh scenarios/sweep_synthetic.toml 3" "rep_th0.65_fresh scenarios/sweep_replay.toml 4"; do
     set -- $pair
     nice -n 10 $BRAVE sweep "$2" --ka 0.01 --kh 0.12 --seeds "$3" --base-seed 100 \
-        --set decoder__threshold=0.65 --out "$OUT/$1" --workers "$WORKERS" --keep-episodes
-    mkdir -p "docs/results/study/synthetic_threshold/$1"
-    cp "$OUT/$1"/{summary.json,sweep.csv} "docs/results/study/synthetic_threshold/$1/"
-    .venv/bin/python docs/results/study/decoder_share.py "$OUT/$1/episodes" \
-        > "docs/results/study/synthetic_threshold/$1/decoder_share.json"
+        --set decoder__threshold=0.65 --out "$OUT/$1$SUFFIX" --workers "$WORKERS" --keep-episodes "${VOICE[@]}"
+    mkdir -p "docs/results/study/synthetic_threshold$SUFFIX/$1"
+    cp "$OUT/$1$SUFFIX"/{summary.json,sweep.csv} "docs/results/study/synthetic_threshold$SUFFIX/$1/"
+    .venv/bin/python docs/results/study/decoder_share.py "$OUT/$1$SUFFIX/episodes" \
+        > "docs/results/study/synthetic_threshold$SUFFIX/$1/decoder_share.json"
   done
 fi
 if [[ $which == all || $which == replay ]]; then
   [ -d runs/study_bundles/S006 ] || .venv/bin/python docs/results/study/make_replay_bundles.py \
       --subjects S002,S003,S004,S005,S006 --out runs/study_bundles
   run replay scenarios/sweep_replay.toml
-  cp runs/study_bundles/offline_scores.json docs/results/study/replay/bundle_offline_scores.json
+  cp runs/study_bundles/offline_scores.json "docs/results/study/replay$SUFFIX/bundle_offline_scores.json"
 fi
 if [[ $which == all || $which == replay_best ]]; then
   # the best decoder cells of the replay grid again, 4 fresh seeds per subject
-  run replay_best scenarios/sweep_replay.toml --ka 0.01,0.02 --kh 0.12 --seeds 4 --base-seed 100
+  run replay_best scenarios/sweep_replay.toml --ka "$REP_BEST_KA" --kh "$REP_BEST_KH" --seeds 4 --base-seed 100
 fi

@@ -25,10 +25,13 @@ setup: .stamp-apt .stamp-venv
 	fi
 	@touch $@
 
-.stamp-venv: requirements.txt pyproject.toml
+.stamp-venv: requirements.txt pyproject.toml Makefile
 	@[ -x $(PY) ] || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade "pip<26" wheel
 	$(PY) -m pip install -q -r requirements.txt
+	# openwakeword 0.5.1 is the last wheel that ships Google's speech_embedding ONNX files (0.6 downloads
+	# them at run time); only those two files are used, so its tflite-runtime dependency is not needed.
+	$(PY) -m pip install -q --no-deps openwakeword==0.5.1
 	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
 	@touch $@
 

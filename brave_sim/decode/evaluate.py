@@ -139,13 +139,17 @@ class _FittedMember:
 
 def shared_members(models: dict, model_params: dict) -> set[str]:
     """Members (lstm, cnn, rf) that can be read off the fitted ensemble instead of refitted:
-    default factories on both sides, and no parameter of the member that the ensemble lacks."""
+    members of the ensemble, default factories on both sides, and no parameter of the member
+    that the ensemble lacks."""
     ensemble = models.get("ensemble")
     if getattr(ensemble, "brave_member", None) != "ensemble" or model_params.get("ensemble", {}).get("align"):
         return set()
     ens_params = model_params.get("ensemble", {})
+    from brave_sim.decode.ensemble import MEMBER_NAMES
+
+    members = set(ens_params.get("members", MEMBER_NAMES))  # only members the ensemble has
     return {name for name, f in models.items()
-            if name != "ensemble" and getattr(f, "brave_member", None) == name
+            if name != "ensemble" and name in members and getattr(f, "brave_member", None) == name
             and all(ens_params.get(k, object()) == v for k, v in model_params.get(name, {}).items())}
 
 

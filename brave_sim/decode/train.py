@@ -147,6 +147,8 @@ def train_bundle(raws, event_map: dict[str, str], out, settings: TrainSettings |
     metrics = {"train_seconds": round(time.perf_counter() - t0, 1),
                "train": {"n_windows": int(len(y)), "n_trials": int(len(np.unique(trials))),
                          "n_recordings": len(raws)}}
+    if getattr(model, "fit_report_", None) and model.fit_report_.get("final"):
+        metrics["deep_training"] = model.fit_report_  # epochs chosen, validation subjects
     if test_raws:
         Xt, yt, _, st = windows_of(test_raws, event_map, settings, ica_matrix,
                                    test_subjects or [f"test{i}" for i in range(len(test_raws))])

@@ -18,7 +18,7 @@ def register(subparsers) -> None:
     p.add_argument("dir", type=Path, help="folder with one sub-folder per word, _unknown_ and _silence_")
     p.add_argument("--out", type=Path, default=None, help="write voice_eval.json and confusion.png here")
     p.add_argument("--backend", default=DEFAULT_BACKEND, choices=BACKENDS)
-    p.add_argument("--model-dir", type=Path, default=None, help="model folder (kws, whisper)")
+    p.add_argument("--model-dir", type=Path, default=None, help="model folder (kws, embed, fusion, whisper)")
     p.add_argument("--limit", type=int, default=None, help="at most N clips per folder")
     p.set_defaults(func=voice_eval)
 

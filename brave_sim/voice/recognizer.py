@@ -15,13 +15,14 @@ from brave_sim.voice.backends import make_backend
 from brave_sim.voice.vad import SileroVAD
 from brave_sim.voice.vocabulary import DEFAULT, Vocabulary
 
-DEFAULT_BACKEND = "kws"
+DEFAULT_BACKEND = "embed"
 
 
 class CommandRecognizer:
     """Recognise one command word in 16 kHz mono int16 audio of one utterance.
 
-    backend: "kws" (the trained keyword spotter, default: best measured figures), "pocketsphinx"
+    backend: "embed" (Google's pretrained speech embedding + a head trained here; default: best
+    measured figures), "kws" (the keyword spotter trained from scratch), "fusion", "pocketsphinx"
     or "whisper" (needs `model_dir`, a local faster-whisper model). `vad=None` skips the VAD
     (the audio is then taken to be speech). `last_timing` holds the seconds each stage took.
     """

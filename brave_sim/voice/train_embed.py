@@ -251,9 +251,9 @@ def val_figures(proba: np.ndarray, folders: list[str], passed: np.ndarray, thres
     right = accepted & cmd & (np.array(CLASSES)[top] == f)
     other = ~cmd & (f != SILENCE)
     noise = f == SILENCE
-    return {"threshold": threshold, "accuracy": float(right[cmd].mean()),
-            "fa_other": float(accepted[other].mean()), "fa_noise": float(accepted[noise].mean()),
-            "argmax_accuracy": float((np.array(CLASSES)[top] == f)[cmd & passed].mean()),
+    rate = lambda hit, rows: float(hit[rows].mean()) if rows.any() else None  # noqa: E731
+    return {"threshold": threshold, "accuracy": rate(right, cmd), "fa_other": rate(accepted, other),
+            "fa_noise": rate(accepted, noise), "argmax_accuracy": rate(np.array(CLASSES)[top] == f, cmd & passed),
             "n": {"command": int(cmd.sum()), "other": int(other.sum()), "noise": int(noise.sum())}}
 
 
@@ -345,7 +345,8 @@ def main(argv=None) -> int:
     p.add_argument("--epochs", type=int, default=40)
     p.add_argument("--dropout", type=float, default=0.6)
     p.add_argument("--weight-decay", type=float, default=1e-2)
-    p.add_argument("--heads", type=int, default=3, help="heads averaged (seeds seed..seed+n-1)")
+    p.add_argument("--heads", type=int, default=1,
+                   help="heads averaged (seeds seed..seed+n-1); 3 did worse out of fold (88.1 vs 89.7 %%)")
     p.add_argument("--unknown-weight", type=float, default=8.0,
                    help="extra loss weight of the _unknown_ class (chosen by cross-validation: 8)")
     p.add_argument("--cv-folds", type=int, default=5,

@@ -138,12 +138,14 @@ stage_loso_window_es() {  # the same early stopping on 1.2 s windows (150/75), t
 stage_loso_trial_es_cnn_rf_ts() {
   $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
     --window 500 --step 500 $ES --set 'ensemble.members=["cnn","rf","ts"]' --sweep none --tsne-points 0 \
+    --models ensemble,cnn,rf,csp_lda,ts_lr \
     --out $R/eegmmidb49_loso5_trial_es_cnn_rf_ts \
     --title "EEGMMIDB 49 subjects, 5 folds of unseen subjects, aligned, whole-trial epochs, cnn+rf+ts, early stopping"
 }
 stage_loso_trial_es_cnn_rf_ts_seed1() {
   $BRAVE eval --train $COHORT --events T1=left,T2=right --protocol loso --folds 5 --align euclidean \
     --window 500 --step 500 $ES --set 'ensemble.members=["cnn","rf","ts"]' --sweep none --tsne-points 0 \
+    --models ensemble,cnn,rf,csp_lda,ts_lr \
     --seed 1 --out $R/eegmmidb49_loso5_trial_es_cnn_rf_ts_seed1 \
     --title "EEGMMIDB 49 subjects, 5 OTHER folds (seed 1), aligned, whole-trial epochs, cnn+rf+ts, early stopping"
 }

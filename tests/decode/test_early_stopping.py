@@ -35,6 +35,15 @@ def test_validation_split_falls_back_to_whole_trials(six_subjects):
     assert set(y[val]) == set(y) == set(y[~val])
 
 
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """_train called directly (not via a classifier) must not spread over every core."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def _toy_module():
     torch.manual_seed(0)
     return CNNClassifier(n_filters=4, kernel=7, pool=20, stride=5)._build(16, 150, 2)

@@ -52,3 +52,11 @@ def test_results_hold_per_subject_trial_vote_accuracy():
     n = {s: int(np.sum(trials.subjects == s)) for s in r["subjects"]}
     pooled = sum(entry["per_subject_trial"][s] * n[s] for s in n) / sum(n.values())
     assert abs(pooled - entry["trial_accuracy"]) < 1e-9
+
+
+def test_members_outside_the_ensemble_are_not_read_off_it():
+    from brave_sim.decode.evaluate import shared_members
+
+    factories = default_model_factories()
+    assert shared_members(factories, {"ensemble": {"members": ["cnn", "rf", "ts"]}}) == {"cnn", "rf"}
+    assert shared_members(factories, {}) == {"lstm", "cnn", "rf"}

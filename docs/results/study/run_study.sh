@@ -14,7 +14,7 @@ WORKERS=${WORKERS:-2}
 # voice.eval_file (relative to scenarios/), e.g. ../docs/results/voice/embed_test/voice_eval.json.
 # It is copied once into $OUT (the sweeps read that copy, so a file rewritten mid-run cannot mix
 # two rate sets) and next to each study's results as voice_eval_used.json. Empty: the scenarios'
-# own file (kws). SUFFIX names the output folders apart (e.g. _embed keeps the kws-rate results).
+# own file (embed_test since round 3; round 2 ran with ../docs/results/voice/kws_test/voice_eval.json). SUFFIX names the output folders apart (e.g. _embed keeps the kws-rate results).
 VOICE_EVAL=${VOICE_EVAL:-}
 SUFFIX=${SUFFIX:-}
 # the cells re-run on fresh seeds: pick them from the matching grid first
@@ -43,6 +43,9 @@ run() {  # name, scenario, extra args...
   # where the joint travel came from: the decoder (K_a a) or the voice nudges (K_h H)
   .venv/bin/python docs/results/study/decoder_share.py "$OUT/$name/episodes" \
       > "docs/results/study/$name/decoder_share.json"
+  # that HITL gain split: decisions with a voice nudge vs the corrections ("no", vetoes) alone
+  .venv/bin/python docs/results/study/hitl_split.py "$OUT/$name/episodes" \
+      > "docs/results/study/$name/hitl_split.json"
   cp "$OUT/$name"/{sweep.csv,summary.json,heatmap_success.png,heatmap_time.png,hitl_accuracy.png} \
      "docs/results/study/$name/"
   [ -f "$OUT/$name/heatmap_success_any_time.png" ] && cp "$OUT/$name/heatmap_success_any_time.png" "docs/results/study/$name/"

@@ -1,7 +1,7 @@
 """Side-by-side figures of the voice back-ends (not a test): accuracy, false accepts, latency, memory.
 
     .venv/bin/python benchmarks/bench_voice_backends.py [--backends embed kws pocketsphinx] [--espeak-per-word 8]
-        [--model-dir DIR]   (a kws / embed model folder other than the shipped one, e.g. a candidate)
+        [--model-dir DIR]   (a kws / embed / fusion / fusion-embed model folder other than the shipped one, e.g. a candidate)
 
 Each back-end runs in its own process pinned to one CPU core (memory = that process's peak RSS).
 Real clips: the Speech Commands development set, held-out speakers only (those in
@@ -46,7 +46,7 @@ def render_espeak_set(root: Path, per_word: int, seed: int = 0) -> Path:
 
 def run(backend: str, data: Path, limit: int | None, model_dir: Path | None = None) -> dict:
     with tempfile.NamedTemporaryFile(suffix=".json") as f:
-        extra = [str(model_dir)] if model_dir and backend in ("kws", "embed", "fusion", "whisper") else []
+        extra = [str(model_dir)] if model_dir and backend in ("kws", "embed", "fusion", "fusion-embed", "whisper") else []
         subprocess.run([sys.executable, __file__, "--child", backend, str(data), f.name, str(limit or 0)] + extra,
                        check=True, cwd=ROOT)
         return json.loads(Path(f.name).read_text())

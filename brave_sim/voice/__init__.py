@@ -14,7 +14,7 @@ _EXPORTS = {
     "Whisper": "backends", "make_backend": "backends",
     "DEFAULT_BACKEND": "recognizer", "CommandRecognizer": "recognizer",
     "SileroVAD": "vad",
-    "EmbedSpotter": "embed", "SpeechEmbedding": "speech_embedding",
+    "EmbedSpotter": "embed", "SpeechEmbedding": "speech_embedding", "EmbedKwsFusion": "fusion_embed",
     "FusionRecognizer": "fusion", "SphinxScorer": "sphinx_scores",
     "DEFAULT": "vocabulary", "DEFAULT_VOCABULARY": "vocabulary", "Vocabulary": "vocabulary",
 }

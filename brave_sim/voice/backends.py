@@ -180,7 +180,7 @@ class Whisper:
         return word, float(np.exp(logprob))
 
 
-BACKENDS = ("kws", "embed", "fusion", "pocketsphinx", "pocketsphinx-plain", "whisper")
+BACKENDS = ("kws", "embed", "fusion", "fusion-embed", "pocketsphinx", "pocketsphinx-plain", "whisper")
 
 
 def make_backend(name: str, words, model_dir=None):
@@ -193,6 +193,9 @@ def make_backend(name: str, words, model_dir=None):
     if name == "fusion":
         from brave_sim.voice.fusion import FusionRecognizer
         return FusionRecognizer(words, model_dir)
+    if name == "fusion-embed":
+        from brave_sim.voice.fusion_embed import EmbedKwsFusion
+        return EmbedKwsFusion(words, model_dir)
     if name == "pocketsphinx":
         return PocketSphinx(words)
     if name == "pocketsphinx-plain":

@@ -15,7 +15,9 @@ from brave_sim.voice.backends import make_backend
 from brave_sim.voice.vad import SileroVAD
 from brave_sim.voice.vocabulary import DEFAULT, Vocabulary
 
-DEFAULT_BACKEND = "embed"
+# the best measured back-end on held-out speakers (docs/voice.md, round 5): 91.6% right at 1.1% / 0%
+# false accepts, against embed 89.6% at 2.1% and kws 77.9% at 1.6%
+DEFAULT_BACKEND = "fusion-embed"
 
 
 class CommandRecognizer:

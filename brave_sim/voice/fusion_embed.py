@@ -1,0 +1,131 @@
+"""Back-end `fusion-embed`: the `embed` head's probabilities and the kws fold nets', weighed by a
+logistic ranker + verifier trained on out-of-fold outputs of non-test speakers.
+
+Why: out of fold (68 train+validation speakers, `fusion_embed_cv.py`) the embed head alone gets
+88.4 % of command words at 1.9 % false accepts; adding the kws fold nets' evidence lifts that to
+90.5 % at the same false-accept rate (and 81.7 % -> 88.8 % at 1 %): the two networks, one
+pretrained on a large corpus and one learned from scratch on log-mels, err on different clips.
+pocketsphinx's scores added nothing once the embedding was there, so this back-end has none.
+
+Evidence per candidate word (weights shared by all words, as `fusion`): the embed head's log
+softmax of the word, of its best rival, of `_unknown_` / `_silence_`, top-word flag, entropy;
+and the same five numbers from each kws fold net. The classifier learned from ONE fold net's
+outputs per clip; at run time the four nets' feature rows are averaged, which (the ranker and
+verifier being linear in the features) is the mean of four such classifiers' logits. The embed
+evidence comes from the shipped `models/embed` head, trained with the fold heads' recipe on as
+many speakers; its hash is checked against the one the classifier was trained beside. Plain
+numbers in JSON and ONNX, no pickle.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from brave_sim.errors import BraveError
+from brave_sim.voice.dataset import SILENCE, UNKNOWN
+from brave_sim.voice.features import fit_to_clip, log_mel
+from brave_sim.voice.fusion import FusionModel, LogisticModel
+
+FUSION_EMBED_DIR = Path(__file__).resolve().parent / "models" / "fusion_embed"
+META_FILE = "fusion_embed.json"
+NETS_FILE = "kws_fold_nets.onnx"
+EMBED_FEATURE_NAMES = ("emb_logp", "emb_logp_rival", "emb_logp_unknown", "emb_logp_silence", "emb_is_top",
+                       "emb_entropy")
+KWS_FEATURE_NAMES = ("kws_logp", "kws_logp_rival", "kws_logp_unknown", "kws_logp_silence", "kws_is_top")
+FEATURE_NAMES = EMBED_FEATURE_NAMES + KWS_FEATURE_NAMES
+
+
+def network_candidate_features(proba: np.ndarray, classes: list[str], entropy: bool) -> np.ndarray:
+    """(n_words, 5 or 6) one network's evidence for each command word in turn: log softmax of the
+    word, of its best rival, of `_unknown_` and `_silence_`, is-top flag (and the entropy)."""
+    words = [c for c in classes if c not in (UNKNOWN, SILENCE)]
+    p = np.clip(np.asarray(proba, np.float64), 1e-6, 1.0)
+    pw = p[[classes.index(w) for w in words]]
+    top = int(np.argmax(pw))
+    rows = []
+    for j in range(len(words)):
+        row = [np.log(pw[j]), np.log(np.max(np.delete(pw, j))), np.log(p[classes.index(UNKNOWN)]),
+               np.log(p[classes.index(SILENCE)]), float(j == top)]
+        if entropy:
+            row.append(float(-(p * np.log(p)).sum()))
+        rows.append(row)
+    return np.asarray(rows)
+
+
+def candidate_features(embed_p: np.ndarray, kws_ps: np.ndarray, classes: list[str]) -> tuple[list[str], np.ndarray]:
+    """(words, (n_words, len(FEATURE_NAMES))): embed evidence beside the kws nets' evidence, the
+    latter averaged over the nets given (one row of kws_ps per net)."""
+    words = [c for c in classes if c not in (UNKNOWN, SILENCE)]
+    kws = np.mean([network_candidate_features(p, classes, entropy=False) for p in np.atleast_2d(kws_ps)], axis=0)
+    return words, np.column_stack([network_candidate_features(embed_p, classes, entropy=True), kws])
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+class EmbedKwsFusion:
+    """Back-end `fusion-embed`: shipped embed head + kws fold nets (ONNX) + the fused classifier."""
+
+    name = "fusion-embed"
+    split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+
+    def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
+                 embed_dir: str | os.PathLike | None = None):
+        import onnxruntime
+
+        from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
+
+        model_dir = Path(model_dir) if model_dir else FUSION_EMBED_DIR
+        meta_path = model_dir / META_FILE
+        if not meta_path.is_file():
+            raise BraveError(f"no fusion-embed model in {model_dir} "
+                             "(train one: python -m brave_sim.voice.fusion_embed_cv --export).")
+        self.meta = json.loads(meta_path.read_text())
+        if _sha256(model_dir / NETS_FILE) != self.meta["sha256"][NETS_FILE]:
+            raise BraveError(f"{model_dir / NETS_FILE} does not match the hash in {META_FILE}; "
+                             "retrain or restore the fusion-embed model.")
+        embed_dir = Path(embed_dir) if embed_dir else EMBED_DIR
+        if _sha256(embed_dir / WEIGHTS_FILE) != self.meta["sha256"]["embed_head"]:
+            raise BraveError(f"the embed head in {embed_dir} is not the one fusion-embed was trained beside; "
+                             "retrain fusion-embed (python -m brave_sim.voice.fusion_embed_cv --export).")
+        if tuple(self.meta["classifier"]["feature_names"]) != FEATURE_NAMES:
+            raise BraveError("the fusion-embed model was trained on other features; retrain it.")
+        self.classes: list[str] = list(self.meta["classes"])
+        c = self.meta["classifier"]
+        self.model = FusionModel(LogisticModel.from_dict(c["ranker"]), LogisticModel.from_dict(c["verifier"]),
+                                 c["threshold"], FEATURE_NAMES)
+        self.threshold = self.model.threshold if threshold is None else float(threshold)
+        self.embed = EmbedSpotter(embed_dir)
+        if list(self.embed.classes) != self.classes:
+            raise BraveError("the embed head's classes differ from fusion-embed's; retrain fusion-embed.")
+        opts = onnxruntime.SessionOptions()
+        opts.intra_op_num_threads = 1
+        opts.inter_op_num_threads = 1
+        self._nets = onnxruntime.InferenceSession(str(model_dir / NETS_FILE), sess_options=opts,
+                                                  providers=["CPUExecutionProvider"])
+        self._ignore = set(self.words) - set(words) if words is not None else set()
+
+    @property
+    def words(self) -> tuple[str, ...]:
+        return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
+
+    def kws_probabilities(self, samples: np.ndarray) -> np.ndarray:
+        """(n_nets, classes): each fold net's softmax of the utterance centred in one second."""
+        return self._nets.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
+
+    def decide(self, samples: np.ndarray) -> tuple[str, float]:
+        """The best word and P(it is right), before the threshold."""
+        words, feats = candidate_features(self.embed.probabilities(samples), self.kws_probabilities(samples),
+                                          self.classes)
+        keep = [i for i, w in enumerate(words) if w not in self._ignore]
+        j, p = self.model.best(feats[keep])
+        return words[keep[j]], p
+
+    def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
+        word, p = self.decide(samples)
+        return (None, p) if p < self.threshold else (word, p)

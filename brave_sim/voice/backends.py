@@ -19,6 +19,16 @@ from brave_sim.voice.features import fit_to_clip, log_mel
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 
 
+
+def top_word(classes, p: np.ndarray, threshold: float) -> tuple[str | None, float]:
+    """The spotters' rejection rule: the top class, unless it is `_unknown_`/`_silence_` or under
+    the threshold (then None), with its probability."""
+    best = int(p.argmax())
+    word = classes[best]
+    if word in (UNKNOWN, SILENCE) or p[best] < threshold:
+        return None, float(p[best])
+    return word, float(p[best])
+
 class KeywordSpotter:
     """The small trained network (ONNX, run by onnxruntime on one thread) over log-mel frames.
 
@@ -58,12 +68,7 @@ class KeywordSpotter:
         return e / e.sum()
 
     def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
-        p = self.probabilities(samples)
-        best = int(p.argmax())
-        word = self.classes[best]
-        if word in (UNKNOWN, SILENCE) or p[best] < self.threshold:
-            return None, float(p[best])
-        return word, float(p[best])
+        return top_word(self.classes, self.probabilities(samples), self.threshold)
 
 
 class PocketSphinx:

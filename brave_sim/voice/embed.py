@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.voice.backends import top_word
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
 
@@ -103,9 +104,4 @@ class EmbedSpotter:
         return self.head.probabilities(self.embedding.embed(clip[None]))[0]
 
     def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
-        p = self.probabilities(samples)
-        best = int(p.argmax())
-        word = self.classes[best]
-        if word in (UNKNOWN, SILENCE) or p[best] < self.threshold:
-            return None, float(p[best])
-        return word, float(p[best])
+        return top_word(self.classes, self.probabilities(samples), self.threshold)

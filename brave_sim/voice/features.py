@@ -44,13 +44,12 @@ _FILTERS = mel_filterbank()
 _WINDOW = np.hanning(WIN + 1)[:-1].astype(np.float32)
 
 
-def fit_to_clip(samples: np.ndarray, shift: int = 0) -> np.ndarray:
-    """Centre an utterance (int16) in one second: crop around its energy centre or zero-pad.
+def centre_in(samples: np.ndarray, n: int, shift: int = 0) -> np.ndarray:
+    """Centre an utterance (int16) in n samples: crop around its energy centre or zero-pad.
 
     `shift` (samples) moves the utterance inside the window, for training augmentation.
     """
     x = np.asarray(samples, dtype=np.int16)
-    n = CLIP_SAMPLES
     if len(x) > n:
         energy = x.astype(np.float32) ** 2
         centre = int(np.sum(np.arange(len(x)) * energy) / max(float(energy.sum()), 1e-9))
@@ -60,6 +59,11 @@ def fit_to_clip(samples: np.ndarray, shift: int = 0) -> np.ndarray:
     start = int(np.clip((n - len(x)) // 2 + shift, 0, n - len(x)))
     out[start:start + len(x)] = x
     return out
+
+
+def fit_to_clip(samples: np.ndarray, shift: int = 0) -> np.ndarray:
+    """The keyword spotter's one-second input (`centre_in` with CLIP_SAMPLES)."""
+    return centre_in(samples, CLIP_SAMPLES, shift)
 
 
 def log_mel(clips: np.ndarray, warp: float = 1.0) -> np.ndarray:

@@ -17,6 +17,7 @@ import numpy as np
 
 from brave_sim.errors import BraveError
 from brave_sim.voice._audio import SAMPLE_RATE
+from brave_sim.voice.features import centre_in
 
 MEL_FILE = "melspectrogram.onnx"
 EMBEDDING_FILE = "embedding_model.onnx"
@@ -44,21 +45,8 @@ def n_embeddings(n_samples: int) -> int:
 
 
 def fit_to_length(samples: np.ndarray, n: int = UTTERANCE_SAMPLES, shift: int = 0) -> np.ndarray:
-    """Centre an utterance (int16) in n samples: crop around its energy centre or zero-pad.
-
-    Same rule as features.fit_to_clip, for the embedding's longer window; `shift` moves the
-    utterance (training augmentation).
-    """
-    x = np.asarray(samples, dtype=np.int16)
-    if len(x) > n:
-        energy = x.astype(np.float32) ** 2
-        centre = int(np.sum(np.arange(len(x)) * energy) / max(float(energy.sum()), 1e-9))
-        start = int(np.clip(centre - n // 2 - shift, 0, len(x) - n))
-        return x[start:start + n]
-    out = np.zeros(n, np.int16)
-    start = int(np.clip((n - len(x)) // 2 + shift, 0, n - len(x)))
-    out[start:start + len(x)] = x
-    return out
+    """Centre an utterance (int16) in the embedding's longer window (features.centre_in)."""
+    return centre_in(samples, n, shift)
 
 
 class SpeechEmbedding:

@@ -293,13 +293,19 @@ class _Episode:
                                   UserSettings(**sc.user.model_dump(),
                                                drive_speed_rad_s=sc.control.ka * sc.control.decision_rate_hz,
                                                nudge_step_rad=sc.control.kh,
+                                               # a changing step: judged from what the arm shows
+                                               step_from_arm=sc.control.nudge_halving,
                                                word_s=sc.voice.word_s),
                                   self.rng_user)
         start = self.backend.read().positions
         self.controller = HITLController(sc.control.ka, sc.control.kh, self.limits, start,
                                          mode=sc.control.initial_mode, word_s=sc.voice.word_s,
                                          # what a calibration would measure of the user
-                                         reaction_s=sc.user.reaction_delay_s)
+                                         reaction_s=sc.user.reaction_delay_s,
+                                         nudge_halving=sc.control.nudge_halving,
+                                         nudge_min=sc.control.nudge_min,
+                                         nudge_reset_s=sc.control.nudge_reset_s,
+                                         nudge_reset_on_mode=sc.control.nudge_reset_on_mode)
         self.smoother = TrajectorySmoother(self.limits, sc.control.control_period_s, start)
         if self.out is not None and sc.record.rerun:
             names = self.source.info.ch_names if self.source is not None else ()
@@ -633,6 +639,8 @@ class _Episode:
             "ka": sc.control.ka,
             "kh": sc.control.kh,
             "voice_commands": st["commands"],
+            **nudge_summary(getattr(getattr(self, "controller", None), "nudge_log", []),
+                            sc.control.kh, sc.control.nudge_halving),
             "mode_switches": self.events.count("mode"),
             "rejections": sum(1 for c in corrections if not c.accepted),
             "confirmations": sum(1 for c in corrections if c.accepted),
@@ -736,6 +744,17 @@ class _Mute:
 
     def say(self, word: str, t: float) -> float:
         return t
+
+
+def nudge_summary(nudge_log: list, kh: float, halving: bool) -> dict:
+    """The voice steps used (what step halving changed): count, median and smallest step."""
+    if not halving:
+        return {}
+    steps = [row[3] for row in nudge_log]
+    return {"nudge_halving": True, "nudges": len(steps),
+            "nudges_halved": sum(1 for s in steps if s < kh - 1e-12),
+            "nudge_step_median": round(float(np.median(steps)), 6) if steps else None,
+            "nudge_step_min": round(float(min(steps)), 6) if steps else None}
 
 
 def hitl_accuracy(outcomes: list, intents: list, ka: float, kh: float) -> dict:

@@ -46,6 +46,12 @@ class ControlConfig(_Section):
     decision_rate_hz: float = Field(15.0, ge=1, le=100)
     control_period_s: float = Field(0.01, ge=0.001, le=0.1)
     initial_mode: Literal["base", "elbow", "fingers"] = "base"
+    #: voice step halving (bisection): a nudge that reverses the joint's last nudge halves its
+    #: step, down to nudge_min x K_h; a mode switch or nudge_reset_s without a nudge restores K_h
+    nudge_halving: bool = False
+    nudge_min: float = Field(0.125, gt=0, le=1)
+    nudge_reset_s: float = Field(3.0, gt=0)
+    nudge_reset_on_mode: bool = True
 
 
 class EEGConfig(_Section):

@@ -11,6 +11,12 @@ judged is the last one that had begun when the user saw what it objects to (utte
 command time minus its recognition latency, minus `word_s`, minus the user's `reaction_s`),
 not one the decoder started since. Each decision's step is logged (`outcomes`) so the accuracy of what was
 finally executed can be counted. "stop" freezes every target and outranks all.
+
+Optional step halving (`nudge_halving`, off by default): the voice step of a joint starts at
+K_h and halves each time a nudge reverses that joint's previous nudge (a bisection on the
+target), down to `nudge_min` × K_h; a mode switch (unless `nudge_reset_on_mode` is off), or
+`nudge_reset_s` without a nudge of that joint, restores K_h. A fixed step larger than twice the user's tolerance can hop over the
+target for ever; a halving one cannot. Every nudge's step is logged (`nudge_log`, the event).
 """
 from __future__ import annotations
 
@@ -60,9 +66,13 @@ class HITLController:
     def __init__(self, ka: float, kh: float, limits: JointLimits,
                  initial: np.ndarray | None = None, mode: str = "base",
                  reject_window_s: float | None = None, word_s: float = 0.6,
-                 reaction_s: float = 0.35, run_gap_s: float = RUN_GAP_S):
+                 reaction_s: float = 0.35, run_gap_s: float = RUN_GAP_S,
+                 nudge_halving: bool = False, nudge_min: float = 0.125,
+                 nudge_reset_s: float | None = 3.0, nudge_reset_on_mode: bool = True):
         if mode not in MODE_JOINTS:
             raise ValueError(f"unknown mode {mode!r}")
+        if not 0 < nudge_min <= 1:
+            raise ValueError("nudge_min must be a fraction of K_h in (0, 1]")
         self.ka, self.kh, self.limits = float(ka), float(kh), limits
         start = limits.lower * 0 if initial is None else np.asarray(initial, float)
         self._targets = limits.clip(start)
@@ -77,6 +87,16 @@ class HITLController:
         self.outcomes: list[list] = []
         self._veto: str | None = None
         self.corrections: list[Correction] = []
+        self.nudge_halving, self.nudge_min = bool(nudge_halving), float(nudge_min)
+        self.nudge_reset_s = None if nudge_reset_s is None else float(nudge_reset_s)
+        self.nudge_reset_on_mode = bool(nudge_reset_on_mode)
+        n = len(self._targets)
+        #: per joint: the voice step now (rad), the sign and time of its last nudge
+        self._step = np.full(n, self.kh)
+        self._last_sign = np.zeros(n, dtype=int)
+        self._last_nudge_t = np.full(n, -np.inf)
+        #: per nudge: [t, mode, sign, step used (rad)]
+        self.nudge_log: list[list] = []
 
     @property
     def targets(self) -> np.ndarray:
@@ -108,6 +128,8 @@ class HITLController:
                 return None
             old, self.mode = self.mode, str(command.value)
             self._pending_h, self._veto = 0.0, None
+            if self.nudge_reset_on_mode:
+                self._reset_steps()
             self._runs.clear()
             return {"event": "mode", "t": t, "from": old, "to": self.mode}
         if self.stopped:
@@ -120,8 +142,14 @@ class HITLController:
             self._targets = self.limits.clip(new)
             return {"event": "pose", "t": t, "pose": command.value}
         if kind == "nudge":
-            self._pending_h += float(command.value)
-            return {"event": "nudge", "t": t, "value": command.value}
+            value = float(command.value)
+            step = self._nudge_step(value, t)
+            # H is counted in units of K_h, so the law's K_h * H moves the joint by `step`
+            h = value * (step / self.kh) if self.nudge_halving and self.kh > 0 else command.value
+            self._pending_h += float(h)
+            self.nudge_log.append([t, self.mode, int(np.sign(value)), step])
+            # "value": what this nudge adds to H (what brave_sim.study replays), "step": its rad
+            return {"event": "nudge", "t": t, "value": h, "step": round(step, 6)}
         if kind in ("confirm", "reject"):
             return self._judge(kind == "confirm", t, t - command.latency_s - self.word_s - self.reaction_s)
         return None
@@ -153,6 +181,31 @@ class HITLController:
                 "accepted": accepted, "undone_steps": undone,
                 # the decisions whose steps were cancelled (what brave_sim.study replays)
                 "undone_t": undone_t}
+
+    def nudge_step(self, joint: int) -> float:
+        """The voice step (rad) a nudge of `joint` would take now, before any reversal."""
+        return float(self._step[joint])
+
+    def _reset_steps(self, joints=None) -> None:
+        idx = slice(None) if joints is None else list(joints)
+        self._step[idx] = self.kh
+        self._last_sign[idx] = 0
+
+    def _nudge_step(self, value: float, t: float) -> float:
+        """The step of this nudge: K_h, or with halving the active joints' bisection step."""
+        if not self.nudge_halving:
+            return self.kh
+        joints = list(self.active_joints)
+        sign = int(np.sign(value))
+        for j in joints:
+            if self.nudge_reset_s is not None and t - self._last_nudge_t[j] > self.nudge_reset_s:
+                self._reset_steps([j])  # a long pause: a new target, start coarse again
+            if sign and self._last_sign[j] and sign != self._last_sign[j]:
+                self._step[j] = max(self._step[j] / 2.0, self.nudge_min * self.kh)
+            if sign:
+                self._last_sign[j] = sign
+            self._last_nudge_t[j] = t
+        return float(np.max(self._step[joints]))
 
     # ------------------------------------------------------------ decisions
     def step(self, decision: Decision | None) -> np.ndarray:

@@ -96,6 +96,10 @@ class UserSettings:
     # ---- how a trained user plays the HITL law (all off by default: the basic user) ----
     #: K_h as the user knows it from calibration (rad per nudge); the loop sets it
     nudge_step_rad: float = 0.0
+    #: the step changes (the controller's step halving): judge it from what the arm shows, i.e.
+    #: use the travel last SEEN after a lone nudge of that joint (K_h until one is seen), never
+    #: the controller's state; the loop sets it with control.nudge_halving
+    step_from_arm: bool = False
     #: coarse travel by voice: nudge while a nudge brings the joint closer than it is, counting
     #: the nudges already said but not yet seen; imagery only for the fine rest
     coarse_by_voice: bool = False
@@ -153,6 +157,13 @@ class SimulatedUser:
         self._switched_to: str | None = None
         self._empty_since: float | None = None
         self.events: list[dict] = []
+        #: step_from_arm: per mode, the travel last seen after a lone nudge (rad); the nudge
+        #: being watched (mode, position seen when said, when it should be seen landed); when
+        #: the last nudge should be seen landed
+        self._step_seen: dict[str, float] = {}
+        self._watch: tuple[str, float, float] | None = None
+        self._last_nudge_land = -np.inf
+        self._obs: Observation | None = None
 
     @property
     def phase(self) -> str:
@@ -213,7 +224,43 @@ class SimulatedUser:
         self._settle_until = done + self.s.expect_latency_s + self.s.reaction_delay_s
         self._last_word = (word, t)
         self.events.append({"event": "user_says", "t": t, "word": word, "phase": self.phase})
+        if self.s.step_from_arm and word in (self.s.nudge_plus, self.s.nudge_minus):
+            self._watch_nudge(t, done)
         return True
+
+    # ------------------------------------------------------------ the step, as seen
+    @staticmethod
+    def _joint_value(obs: Observation, mode: str) -> float:
+        if mode == "fingers":
+            return float(np.mean(obs.positions[2:]))
+        return float(obs.positions[_JOINT_OF_MODE[mode]])
+
+    def _watch_nudge(self, t: float, done: float) -> None:
+        """Watch a nudge's travel, only if the arm seen now has finished the last nudge (a
+        nudge said while another one moves would mix the two)."""
+        obs = self._obs
+        land = done + self.s.expect_latency_s + NUDGE_SETTLE_S
+        lone = obs is not None and obs.t >= self._last_nudge_land and self._watch is None
+        self._watch = (obs.mode, self._joint_value(obs, obs.mode), land) if lone else None
+        self._last_nudge_land = max(self._last_nudge_land, land)
+
+    def _see_step(self, obs: Observation) -> None:
+        """Once a watched nudge should have landed, take the travel seen as the step (a nudge
+        not heard moves nothing, and teaches nothing)."""
+        if self._watch is None or obs.t < self._watch[2]:
+            return
+        mode, before, _ = self._watch
+        self._watch = None
+        travel = abs(self._joint_value(obs, mode) - before)
+        if travel > 0.25 * self.s.tolerance_rad:
+            self._step_seen[mode] = travel
+
+    def _nudge_step(self) -> float:
+        """The step a nudge takes as this user knows it: K_h (calibration) or, with
+        `step_from_arm`, the step it last saw the active joint take."""
+        if not self.s.step_from_arm or self._obs is None:
+            return self.s.nudge_step_rad
+        return self._step_seen.get(self._obs.mode, self.s.nudge_step_rad)
 
     # ------------------------------------------------------------ acting
     def _error(self, obs: Observation, mode: str, key: str) -> float:
@@ -248,6 +295,9 @@ class SimulatedUser:
         obs = self._perceive(t)
         if obs is None:
             return self.intent
+        self._obs = obs
+        if self.s.step_from_arm:
+            self._see_step(obs)
         if self.s.regrasp and self._lost_the_object(t, obs):
             return self.intent
         if self.done:
@@ -368,7 +418,7 @@ class SimulatedUser:
         `coarse_fraction` of a step of K_h (so a nudge overshoots by at most the rest of a step;
         imagery finishes), one at a time unless `pipeline_nudges`.
         True when the user is busy with nudges (imagery rests meanwhile)."""
-        step = self.s.nudge_step_rad
+        step = self._nudge_step()
         # a nudge that had landed by the moment the user now sees is in the positions it sees
         seen_t = t - self.s.reaction_delay_s
         self._in_flight = [(land, sign) for land, sign in self._in_flight if land > seen_t]

@@ -17,19 +17,25 @@ WORKERS=${WORKERS:-2}
 # own file (embed_test since round 3; round 2 ran with ../docs/results/voice/kws_test/voice_eval.json). SUFFIX names the output folders apart (e.g. _embed keeps the kws-rate results).
 VOICE_EVAL=${VOICE_EVAL:-}
 SUFFIX=${SUFFIX:-}
+# scenario keys for every sweep, e.g. SET=control__nudge_halving=true SUFFIX=_halving (round 3b)
+SET=${SET:-}
+# the K_h list of the voice_alone stage and the synthetic grid's (empty: the scenario's)
+VA_KH=${VA_KH:-0.08,0.12,0.2}
+SYN_KH=${SYN_KH:-}
 # the cells re-run on fresh seeds: pick them from the matching grid first
 SYN_BEST_KA=${SYN_BEST_KA:-0.01,0.02} SYN_BEST_KH=${SYN_BEST_KH:-0.12}
 REP_BEST_KA=${REP_BEST_KA:-0.01,0.02} REP_BEST_KH=${REP_BEST_KH:-0.12}
 which=${1:-all}
 
 VOICE=()
+for kv in $SET; do VOICE+=(--set "$kv"); done
 if [[ -n $VOICE_EVAL ]]; then
   src=$VOICE_EVAL; [[ $src = /* ]] || src=scenarios/$src
   [ -f "$src" ] || { echo "VOICE_EVAL: $src does not exist" >&2; exit 2; }
   mkdir -p "$OUT"
   snapshot="$OUT/voice_eval$SUFFIX.json"
   cp "$src" "$snapshot"
-  VOICE=(--set "voice__eval_file=$(realpath "$snapshot")")
+  VOICE+=(--set "voice__eval_file=$(realpath "$snapshot")")
 fi
 
 run() {  # name, scenario, extra args...
@@ -65,13 +71,18 @@ if [[ $which == all || $which == simulated_best ]]; then
 fi
 if [[ $which == all || $which == synthetic ]]; then
   # the grid holds K_a = 0 (voice alone) next to the decoder's gains
-  run synthetic scenarios/sweep_synthetic.toml --seeds 1
+  run synthetic scenarios/sweep_synthetic.toml --seeds 1 ${SYN_KH:+--kh "$SYN_KH"}
 fi
 if [[ $which == all || $which == voice_alone ]]; then
   # voice alone (K_a = 0): the EEG and the decoder move nothing, so the subject does not matter
   # and only the seed (object placement, voice draws) does: 25 fresh seeds, one subject
-  run voice_alone scenarios/sweep_synthetic.toml --ka 0 --kh 0.08,0.12,0.2 --seeds 25 --base-seed 100 \
+  run voice_alone scenarios/sweep_synthetic.toml --ka 0 --kh "$VA_KH" --seeds 25 --base-seed 100 \
       --subjects 0
+fi
+if [[ $which == voice_alone_confirm ]]; then
+  # the voice-alone pick again on 50 seeds never used for a pick (200-249); not part of "all"
+  run voice_alone_confirm scenarios/sweep_synthetic.toml --ka 0 --kh "${VA_CONFIRM_KH:-0.12}" \
+      --seeds 50 --base-seed 200 --subjects 0
 fi
 if [[ $which == all || $which == synthetic_best ]]; then
   # the best decoder cells of the synthetic grid again, 3 fresh seeds per subject

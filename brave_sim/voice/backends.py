@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
 
@@ -39,8 +40,6 @@ class KeywordSpotter:
     name = "kws"
 
     def __init__(self, model_dir: str | os.PathLike | None = None, threshold: float | None = None):
-        import onnxruntime
-
         model_dir = Path(model_dir) if model_dir else MODELS_DIR
         onnx_path, meta_path = model_dir / "kws.onnx", model_dir / "kws.json"
         if not onnx_path.is_file() or not meta_path.is_file():
@@ -50,11 +49,7 @@ class KeywordSpotter:
         self.classes: list[str] = list(self.meta["classes"])
         self.threshold = float(self.meta["threshold"] if threshold is None else threshold)
         self.split_path = model_dir / "kws_split.json"
-        opts = onnxruntime.SessionOptions()
-        opts.intra_op_num_threads = 1
-        opts.inter_op_num_threads = 1
-        self._session = onnxruntime.InferenceSession(str(onnx_path), sess_options=opts,
-                                                     providers=["CPUExecutionProvider"])
+        self._session = cpu_session(onnx_path)
 
     @property
     def words(self) -> tuple[str, ...]:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
 from brave_sim.voice.sphinx_scores import SphinxEvidence, SphinxScorer
@@ -140,8 +141,6 @@ class FusionRecognizer:
     split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
 
     def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None):
-        import onnxruntime
-
         model_dir = Path(model_dir) if model_dir else FUSION_DIR
         meta_path = model_dir / "fusion.json"
         if not meta_path.is_file():
@@ -151,11 +150,7 @@ class FusionRecognizer:
         self.classes: list[str] = list(self.meta["classes"])
         self.model = FusionModel.from_dict(self.meta["classifier"])
         self.threshold = self.model.threshold if threshold is None else float(threshold)
-        opts = onnxruntime.SessionOptions()
-        opts.intra_op_num_threads = 1
-        opts.inter_op_num_threads = 1
-        self._session = onnxruntime.InferenceSession(str(model_dir / self.meta["network"]), sess_options=opts,
-                                                     providers=["CPUExecutionProvider"])
+        self._session = cpu_session(model_dir / self.meta["network"])
         self._sphinx = SphinxScorer(self.words)
         if words is not None:
             unknown = sorted(set(self.words) - set(words))

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
 from brave_sim.voice.fusion import FusionModel, LogisticModel
@@ -76,8 +77,6 @@ class EmbedKwsFusion:
 
     def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
                  embed_dir: str | os.PathLike | None = None):
-        import onnxruntime
-
         from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
 
         model_dir = Path(model_dir) if model_dir else FUSION_EMBED_DIR
@@ -103,11 +102,7 @@ class EmbedKwsFusion:
         self.embed = EmbedSpotter(embed_dir)
         if list(self.embed.classes) != self.classes:
             raise BraveError("the embed head's classes differ from fusion-embed's; retrain fusion-embed.")
-        opts = onnxruntime.SessionOptions()
-        opts.intra_op_num_threads = 1
-        opts.inter_op_num_threads = 1
-        self._nets = onnxruntime.InferenceSession(str(model_dir / NETS_FILE), sess_options=opts,
-                                                  providers=["CPUExecutionProvider"])
+        self._nets = cpu_session(model_dir / NETS_FILE)
         self._ignore = set(self.words) - set(words) if words is not None else set()
 
     @property

@@ -17,6 +17,7 @@ import numpy as np
 
 from brave_sim.errors import BraveError
 from brave_sim.voice._audio import SAMPLE_RATE
+from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.features import centre_in
 
 MEL_FILE = "melspectrogram.onnx"
@@ -53,20 +54,14 @@ class SpeechEmbedding:
     """int16 clips of one length -> (n, windows, 96) embeddings, on `threads` CPU threads."""
 
     def __init__(self, model_dir: str | os.PathLike | None = None, threads: int = 1):
-        import onnxruntime
-
         model_dir = Path(model_dir) if model_dir else openwakeword_models_dir()
         for name in (MEL_FILE, EMBEDDING_FILE):
             if not (model_dir / name).is_file():
                 raise BraveError(f"{model_dir / name} is missing: the embed back-end needs the "
                                  "openwakeword 0.5.1 wheel (pip install --no-deps openwakeword==0.5.1).")
-        opts = onnxruntime.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        providers = ["CPUExecutionProvider"]
         self.model_dir = model_dir
-        self._mel = onnxruntime.InferenceSession(str(model_dir / MEL_FILE), opts, providers=providers)
-        self._emb = onnxruntime.InferenceSession(str(model_dir / EMBEDDING_FILE), opts, providers=providers)
+        self._mel = cpu_session(model_dir / MEL_FILE, threads)
+        self._emb = cpu_session(model_dir / EMBEDDING_FILE, threads)
 
     def melspectrogram(self, clips: np.ndarray) -> np.ndarray:
         """(n, samples) int16 -> (n, frames, 32), openwakeword's transform x/10 + 2 applied."""

@@ -11,10 +11,10 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-import onnxruntime
 
 from brave_sim.errors import BraveError
 from brave_sim.voice._audio import SAMPLE_RATE, to_float
+from brave_sim.voice._onnx import cpu_session
 
 FRAME = 512
 CONTEXT = 64
@@ -26,14 +26,6 @@ def silero_model_path() -> str:
     if spec is None or not spec.submodule_search_locations:
         raise BraveError("silero-vad is not installed (pip install silero-vad).")
     return os.path.join(list(spec.submodule_search_locations)[0], "data", "silero_vad.onnx")
-
-
-def _session(path: str) -> onnxruntime.InferenceSession:
-    opts = onnxruntime.SessionOptions()
-    opts.inter_op_num_threads = 1
-    opts.intra_op_num_threads = 1
-    return onnxruntime.InferenceSession(path, sess_options=opts,
-                                        providers=["CPUExecutionProvider"])
 
 
 @dataclass(frozen=True)
@@ -55,7 +47,7 @@ class SileroVAD:
         self.min_speech_s = min_speech_s
         self.pad_s = pad_s
         self.min_silence_s = min_silence_s
-        self._session = _session(model_path or silero_model_path())
+        self._session = cpu_session(model_path or silero_model_path())
         self._sr = np.array(SAMPLE_RATE, dtype=np.int64)
 
     def frame_probabilities(self, samples: np.ndarray) -> np.ndarray:

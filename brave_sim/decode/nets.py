@@ -143,10 +143,10 @@ class _TorchWindowClassifier(ClassifierMixin, BaseEstimator):
         try:
             self.module_.eval()
             with torch.inference_mode():
-                out = [fn(torch.from_numpy(X[i:i + 512])) for i in range(0, len(X), 512)]
+                out = _batched(fn, X)
         finally:
             torch.set_num_threads(threads)
-        return torch.cat(out).numpy().astype(np.float64)
+        return out.numpy().astype(np.float64)
 
     def predict_proba(self, X) -> np.ndarray:
         return self._run(X, lambda x: torch.softmax(self.module_(x), dim=1))
@@ -226,6 +226,11 @@ def _as_windows(X) -> np.ndarray:
     return np.ascontiguousarray(X)
 
 
+def _batched(fn, X: np.ndarray, size: int = 512) -> torch.Tensor:
+    """fn over X in batches of `size` windows (bounded memory for long evaluations), concatenated."""
+    return torch.cat([fn(torch.from_numpy(X[i:i + size])) for i in range(0, len(X), size)])
+
+
 def validation_split(y: np.ndarray, groups=None, subject_ids=None, fraction: float = 0.2,
                      seed: int = 0):
     """(mask of validation windows, "subject"|"trial"|"block", held-out unit ids).
@@ -267,7 +272,7 @@ def _validate(module: nn.Module, X: np.ndarray, y: np.ndarray, loss_fn) -> dict:
 
     module.eval()
     with torch.inference_mode():
-        logits = torch.cat([module(torch.from_numpy(X[i:i + 512])) for i in range(0, len(X), 512)])
+        logits = _batched(module, X)
         loss = float(loss_fn(logits, torch.from_numpy(y.astype(np.int64))))
     module.train()
     pred = logits.argmax(1).numpy()

@@ -46,7 +46,7 @@ def render_espeak_set(root: Path, per_word: int, seed: int = 0) -> Path:
 
 def run(backend: str, data: Path, limit: int | None, model_dir: Path | None = None) -> dict:
     with tempfile.NamedTemporaryFile(suffix=".json") as f:
-        extra = [str(model_dir)] if model_dir and backend in ("kws", "embed", "fusion", "fusion-embed", "whisper") else []
+        extra = [str(model_dir)] if model_dir and backend in ("kws", "embed", "fusion", "fusion-embed", "fusion-whisper", "whisper") else []
         subprocess.run([sys.executable, __file__, "--child", backend, str(data), f.name, str(limit or 0)] + extra,
                        check=True, cwd=ROOT)
         return json.loads(Path(f.name).read_text())

@@ -131,6 +131,8 @@ def make_decoder(scenario: Scenario, rng: np.random.Generator):
         options["hysteresis"] = cfg.hysteresis
     if cfg.adapt:
         options["adaptation"] = cfg.adaptation
+    if cfg.smoothing_s > 0:  # evidence accumulation before the threshold (default off)
+        options.update(smoothing_s=cfg.smoothing_s, smoothing_kind=cfg.smoothing_kind)
     try:
         return _fresh_decoder(mod.OnlineDecoder, scenario.resolve(cfg.bundle), options)
     except ValueError as exc:
@@ -305,7 +307,8 @@ class _Episode:
                                          nudge_halving=sc.control.nudge_halving,
                                          nudge_min=sc.control.nudge_min,
                                          nudge_reset_s=sc.control.nudge_reset_s,
-                                         nudge_reset_on_mode=sc.control.nudge_reset_on_mode)
+                                         nudge_reset_on_mode=sc.control.nudge_reset_on_mode,
+                                         nudge_growth=sc.control.nudge_growth)
         self.smoother = TrajectorySmoother(self.limits, sc.control.control_period_s, start)
         if self.out is not None and sc.record.rerun:
             names = self.source.info.ch_names if self.source is not None else ()

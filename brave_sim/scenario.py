@@ -52,6 +52,9 @@ class ControlConfig(_Section):
     nudge_min: float = Field(0.125, gt=0, le=1)
     nudge_reset_s: float = Field(3.0, gt=0)
     nudge_reset_on_mode: bool = True
+    #: > 1: the step grows back by this factor (up to K_h) from the third nudge in a row the
+    #: same way (Rprop-like); 1 = off, the step only halves
+    nudge_growth: float = Field(1.0, ge=1, le=4)
 
 
 class EEGConfig(_Section):
@@ -99,6 +102,11 @@ class DecoderConfig(_Section):
     adapt: bool = False
     #: bundle: how the OnlineDecoder adapts when adapt = true
     adaptation: Literal["meta", "recentre", "session"] = "meta"
+    #: bundle: evidence accumulation before the threshold: the class probabilities averaged
+    #: over the last smoothing_s seconds of decisions (0 = off, each window alone)
+    smoothing_s: float = Field(0.0, ge=0, le=10)
+    #: bundle: "boxcar" (plain mean of those decisions) or "exponential" (time constant smoothing_s)
+    smoothing_kind: Literal["boxcar", "exponential"] = "boxcar"
 
     @model_validator(mode="after")
     def _check(self):
@@ -179,6 +187,8 @@ class UserConfig(_Section):
     #: lifting with an empty hand for regrasp_after_s: open it and reach again
     regrasp: bool = False
     regrasp_after_s: float = Field(1.0, ge=0.1, le=10)
+    #: judge a joint placed only once the user's own last nudge could be seen landed
+    accept_after_landing: bool = False
 
     @model_validator(mode="after")
     def _check_reject(self):

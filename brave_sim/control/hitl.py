@@ -17,6 +17,10 @@ K_h and halves each time a nudge reverses that joint's previous nudge (a bisecti
 target), down to `nudge_min` × K_h; a mode switch (unless `nudge_reset_on_mode` is off), or
 `nudge_reset_s` without a nudge of that joint, restores K_h. A fixed step larger than twice the user's tolerance can hop over the
 target for ever; a halving one cannot. Every nudge's step is logged (`nudge_log`, the event).
+With `nudge_growth` > 1 (off: 1) the step also grows back: from the third nudge in a row the
+same way (two steps taken without crossing the target, so it is at least two steps off) each
+one multiplies the step by `nudge_growth`, up to K_h (as Rprop adapts its step), so a small
+step left from one target does not crawl to the next.
 """
 from __future__ import annotations
 
@@ -68,11 +72,14 @@ class HITLController:
                  reject_window_s: float | None = None, word_s: float = 0.6,
                  reaction_s: float = 0.35, run_gap_s: float = RUN_GAP_S,
                  nudge_halving: bool = False, nudge_min: float = 0.125,
-                 nudge_reset_s: float | None = 3.0, nudge_reset_on_mode: bool = True):
+                 nudge_reset_s: float | None = 3.0, nudge_reset_on_mode: bool = True,
+                 nudge_growth: float = 1.0):
         if mode not in MODE_JOINTS:
             raise ValueError(f"unknown mode {mode!r}")
         if not 0 < nudge_min <= 1:
             raise ValueError("nudge_min must be a fraction of K_h in (0, 1]")
+        if not nudge_growth >= 1:
+            raise ValueError("nudge_growth must be >= 1 (1: the step never grows back)")
         self.ka, self.kh, self.limits = float(ka), float(kh), limits
         start = limits.lower * 0 if initial is None else np.asarray(initial, float)
         self._targets = limits.clip(start)
@@ -90,10 +97,12 @@ class HITLController:
         self.nudge_halving, self.nudge_min = bool(nudge_halving), float(nudge_min)
         self.nudge_reset_s = None if nudge_reset_s is None else float(nudge_reset_s)
         self.nudge_reset_on_mode = bool(nudge_reset_on_mode)
+        self.nudge_growth = float(nudge_growth)
         n = len(self._targets)
         #: per joint: the voice step now (rad), the sign and time of its last nudge
         self._step = np.full(n, self.kh)
         self._last_sign = np.zeros(n, dtype=int)
+        self._same_way = np.zeros(n, dtype=int)  # nudges in a row the same way, this one included
         self._last_nudge_t = np.full(n, -np.inf)
         #: per nudge: [t, mode, sign, step used (rad)]
         self.nudge_log: list[list] = []
@@ -190,6 +199,7 @@ class HITLController:
         idx = slice(None) if joints is None else list(joints)
         self._step[idx] = self.kh
         self._last_sign[idx] = 0
+        self._same_way[idx] = 0
 
     def _nudge_step(self, value: float, t: float) -> float:
         """The step of this nudge: K_h, or with halving the active joints' bisection step."""
@@ -202,7 +212,11 @@ class HITLController:
                 self._reset_steps([j])  # a long pause: a new target, start coarse again
             if sign and self._last_sign[j] and sign != self._last_sign[j]:
                 self._step[j] = max(self._step[j] / 2.0, self.nudge_min * self.kh)
+                self._same_way[j] = 0
             if sign:
+                self._same_way[j] += 1
+                if self._same_way[j] >= 3 and self.nudge_growth > 1:
+                    self._step[j] = min(self._step[j] * self.nudge_growth, self.kh)
                 self._last_sign[j] = sign
             self._last_nudge_t[j] = t
         return float(np.max(self._step[joints]))

@@ -7,10 +7,17 @@ a Schmitt trigger on the probabilities picks the action: entering a movement cla
 p >= threshold + hysteresis, keeping it needs p >= threshold - hysteresis, so the arm does not
 chatter around the threshold. A chunk with faults (NaN, railed channels...) makes the output
 idle until a whole window of good samples has flowed in again.
+
+Optional evidence accumulation (`smoothing_s`, 0 = off): the class probabilities the trigger
+sees are the average of the last `smoothing_s` seconds of decisions (boxcar, or exponential
+with that time constant; causal), so a single window that looks like a movement at rest does
+not move the arm, while sustained imagery still does (a little later). It sits before the
+threshold / hysteresis, so every caller gets the same; a fault restarts the average.
 """
 from __future__ import annotations
 
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +29,7 @@ from brave_sim.interfaces import ACTION_OF_CLASS, Chunk, Decision
 
 IDLE_CLASSES = ("idle", "rest")
 ADAPTATIONS = (None, "meta", "recentre", "session")
+SMOOTHINGS = ("boxcar", "exponential")
 
 
 class OnlineDecoder:
@@ -33,19 +41,27 @@ class OnlineDecoder:
     (brave_sim.decode.adaptation.SessionAdapter: band-power features re-centred on the
     session's own EEG, and a residual logistic correction of the output refitted on every
     confirmation / rejection; works with any bundle). `session_options` go to SessionAdapter.
+    smoothing_s > 0: the trigger sees the probabilities averaged over the last smoothing_s
+    seconds of decisions (`smoothing_kind` "boxcar" or "exponential", time constant
+    smoothing_s); the Decision carries those averaged probabilities.
     """
 
     def __init__(self, model, ica_matrix=None, sfreq: float = 125.0, window: int = 150,
                  decision_rate_hz: float | None = 15.0, threshold: float = 0.5,
                  hysteresis: float = 0.1, adaptation: str | None = None, engine=None,
                  meta_learning_rate: float = 0.05, recentre_halflife: float = 150.0,
-                 session_options: dict | None = None):
+                 session_options: dict | None = None, smoothing_s: float = 0.0,
+                 smoothing_kind: str = "boxcar"):
         if adaptation not in ADAPTATIONS:
             raise ValueError(f"adaptation must be one of {ADAPTATIONS}, not {adaptation!r}")
         if adaptation == "recentre" and getattr(model, "align", None) != "euclidean":
             raise ValueError("recentre adaptation needs a model trained with align='euclidean'")
         if not 0 <= hysteresis < threshold <= 1:
             raise ValueError("need 0 <= hysteresis < threshold <= 1")
+        if not smoothing_s >= 0:
+            raise ValueError("smoothing_s must be >= 0 (seconds)")
+        if smoothing_kind not in SMOOTHINGS:
+            raise ValueError(f"smoothing_kind must be one of {SMOOTHINGS}, not {smoothing_kind!r}")
         self.model = model
         self.engine = engine
         self.classes = [str(c) for c in model.classes_]
@@ -63,6 +79,8 @@ class OnlineDecoder:
         self.meta_learning_rate = meta_learning_rate
         self.recentre_halflife = recentre_halflife
         self.session_options = dict(session_options or {})
+        self.smoothing_s = float(smoothing_s)
+        self.smoothing_kind = smoothing_kind
         self._alignment = np.asarray(getattr(model, "alignment_matrix_", np.eye(n_ch)), float)
         meta = getattr(model, "meta_", None)
         if meta is not None:
@@ -104,6 +122,7 @@ class OnlineDecoder:
         self._new_samples = 0
         self._next_t: float | None = None
         self._label = "idle"
+        self._restart_smoothing()
         # recentring starts from the training data's mean covariance R (alignment = R^-1/2) and
         # follows the stream from there
         inv = np.linalg.inv(self._alignment)
@@ -147,6 +166,7 @@ class OnlineDecoder:
         self._new_samples = 0
         if self._clean_run < self.window:
             self._label = "idle"
+            self._restart_smoothing()  # evidence from before the fault does not carry over
             return Decision(t=t, label="idle", action=0, confidence=0.0, probabilities={},
                             latency_s=0.0)
         start = time.perf_counter()
@@ -159,6 +179,8 @@ class OnlineDecoder:
             self.session.observe(features)
             self.session.observe_output(proba)
             proba = self.session.adjust(proba, features)
+        if self.smoothing_s > 0:
+            proba = self._smoothed(t, proba)
         label = self._choose(proba)
         if self.session is not None and label not in IDLE_CLASSES and self.session.veto(label, features):
             label = self._label = "idle"  # this session's verdicts say that movement is wrong here
@@ -170,6 +192,28 @@ class OnlineDecoder:
                         probabilities=probs, latency_s=latency)
 
     # ------------------------------------------------------------ internals
+    def _restart_smoothing(self) -> None:
+        # new objects (never cleared in place): copies of a decoder share nothing of them
+        self._recent: deque = deque()
+        self._average: np.ndarray | None = None
+        self._average_t: float | None = None
+
+    def _smoothed(self, t: float, proba: np.ndarray) -> np.ndarray:
+        """The probabilities averaged over the last smoothing_s seconds (causal)."""
+        proba = np.asarray(proba, float)
+        if self.smoothing_kind == "boxcar":
+            self._recent.append((t, proba))
+            while self._recent[0][0] <= t - self.smoothing_s + 1e-9:
+                self._recent.popleft()
+            return np.mean([p for _, p in self._recent], axis=0)
+        if self._average is None:
+            self._average = proba
+        else:
+            weight = 1.0 - np.exp(-max(t - self._average_t, 0.0) / self.smoothing_s)
+            self._average = self._average + weight * (proba - self._average)
+        self._average_t = t
+        return self._average
+
     def _prepared(self, window: np.ndarray) -> np.ndarray:
         """ICA-cleaned window -> the engine's input (recentring folded into a pre-matrix)."""
         if self.adaptation != "recentre":

@@ -124,6 +124,10 @@ class UserSettings:
     #: lifting with an empty hand this long: open it and go back to the reach
     regrasp: bool = False
     regrasp_after_s: float = 1.0
+    #: judge a joint placed only once its own last nudge could be seen landed (word end +
+    #: expected recognition delay + the servo's step time + reaction), not on a position seen
+    #: while that step was still on its way (the arm can pass through the target mid-step)
+    accept_after_landing: bool = False
     extra: dict = field(default_factory=dict)
 
 
@@ -163,6 +167,8 @@ class SimulatedUser:
         self._step_seen: dict[str, float] = {}
         self._watch: tuple[str, float, float] | None = None
         self._last_nudge_land = -np.inf
+        #: accept_after_landing: when the last nudge said can be seen landed
+        self._nudge_seen_landed = -np.inf
         self._obs: Observation | None = None
 
     @property
@@ -226,6 +232,9 @@ class SimulatedUser:
         self.events.append({"event": "user_says", "t": t, "word": word, "phase": self.phase})
         if self.s.step_from_arm and word in (self.s.nudge_plus, self.s.nudge_minus):
             self._watch_nudge(t, done)
+        if self.s.accept_after_landing and word in (self.s.nudge_plus, self.s.nudge_minus):
+            self._nudge_seen_landed = (done + self.s.expect_latency_s + NUDGE_SETTLE_S
+                                       + self.s.reaction_delay_s)
         return True
 
     # ------------------------------------------------------------ the step, as seen
@@ -346,7 +355,8 @@ class SimulatedUser:
             self.intent = "idle"
             if self._within_since is None:
                 self._within_since = t
-            if t - self._within_since >= self.s.dwell_s and t >= self._settle_until:
+            if (t - self._within_since >= self.s.dwell_s and t >= self._settle_until
+                    and t >= self._nudge_seen_landed):
                 self._advance_phase(t, obs)
                 return self.intent
             return self._maybe_reject(t)  # a stray movement off the target is rejected too

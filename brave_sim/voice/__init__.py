@@ -15,6 +15,7 @@ _EXPORTS = {
     "DEFAULT_BACKEND": "recognizer", "CommandRecognizer": "recognizer",
     "SileroVAD": "vad",
     "EmbedSpotter": "embed", "SpeechEmbedding": "speech_embedding", "EmbedKwsFusion": "fusion_embed",
+    "WhisperFusion": "fusion_whisper", "WhisperScorer": "whisper_scores",
     "FusionRecognizer": "fusion", "SphinxScorer": "sphinx_scores",
     "DEFAULT": "vocabulary", "DEFAULT_VOCABULARY": "vocabulary", "Vocabulary": "vocabulary",
 }

@@ -180,7 +180,8 @@ class Whisper:
         return word, float(np.exp(logprob))
 
 
-BACKENDS = ("kws", "embed", "fusion", "fusion-embed", "pocketsphinx", "pocketsphinx-plain", "whisper")
+BACKENDS = ("kws", "embed", "fusion", "fusion-embed", "fusion-whisper", "pocketsphinx", "pocketsphinx-plain",
+            "whisper")
 
 
 def make_backend(name: str, words, model_dir=None):
@@ -196,6 +197,9 @@ def make_backend(name: str, words, model_dir=None):
     if name == "fusion-embed":
         from brave_sim.voice.fusion_embed import EmbedKwsFusion
         return EmbedKwsFusion(words, model_dir)
+    if name == "fusion-whisper":
+        from brave_sim.voice.fusion_whisper import WhisperFusion
+        return WhisperFusion(words, model_dir)
     if name == "pocketsphinx":
         return PocketSphinx(words)
     if name == "pocketsphinx-plain":

@@ -25,6 +25,8 @@ SYN_KH=${SYN_KH:-}
 # the cells re-run on fresh seeds: pick them from the matching grid first
 SYN_BEST_KA=${SYN_BEST_KA:-0.01,0.02} SYN_BEST_KH=${SYN_BEST_KH:-0.12}
 REP_BEST_KA=${REP_BEST_KA:-0.01,0.02} REP_BEST_KH=${REP_BEST_KH:-0.12}
+# first seed of the fresh-seed runs (round 4 confirms on 300 and up, never used before)
+BEST_SEED=${BEST_SEED:-100} CONFIRM_SEED=${CONFIRM_SEED:-200}
 which=${1:-all}
 
 VOICE=()
@@ -80,13 +82,14 @@ if [[ $which == all || $which == voice_alone ]]; then
       --subjects 0
 fi
 if [[ $which == voice_alone_confirm ]]; then
-  # the voice-alone pick again on 50 seeds never used for a pick (200-249); not part of "all"
+  # the voice-alone pick again on 50 seeds never used for a pick (200-249; round 4: 300-349);
+  # not part of "all"
   run voice_alone_confirm scenarios/sweep_synthetic.toml --ka 0 --kh "${VA_CONFIRM_KH:-0.12}" \
-      --seeds 50 --base-seed 200 --subjects 0
+      --seeds 50 --base-seed "$CONFIRM_SEED" --subjects 0
 fi
 if [[ $which == all || $which == synthetic_best ]]; then
   # the best decoder cells of the synthetic grid again, 3 fresh seeds per subject
-  run synthetic_best scenarios/sweep_synthetic.toml --ka "$SYN_BEST_KA" --kh "$SYN_BEST_KH" --seeds 3 --base-seed 100
+  run synthetic_best scenarios/sweep_synthetic.toml --ka "$SYN_BEST_KA" --kh "$SYN_BEST_KH" --seeds 3 --base-seed "$BEST_SEED"
 fi
 if [[ $which == all || $which == synthetic_threshold ]]; then
   # a stricter decoder threshold (fewer false movements at rest; the grid used 0.45 / 0.05)
@@ -115,5 +118,5 @@ if [[ $which == all || $which == replay ]]; then
 fi
 if [[ $which == all || $which == replay_best ]]; then
   # the best decoder cells of the replay grid again, 4 fresh seeds per subject
-  run replay_best scenarios/sweep_replay.toml --ka "$REP_BEST_KA" --kh "$REP_BEST_KH" --seeds 4 --base-seed 100
+  run replay_best scenarios/sweep_replay.toml --ka "$REP_BEST_KA" --kh "$REP_BEST_KH" --seeds 4 --base-seed "$BEST_SEED"
 fi

@@ -1,0 +1,131 @@
+"""Back-end `fusion-whisper`: fusion-embed's evidence (embed head + kws fold nets) plus Whisper
+tiny.en's, weighed by the same logistic ranker + verifier, trained out of fold on non-test speakers.
+
+Why: fusion-embed's ranking is right ~96 % of the time out of fold but holding false accepts to
+2 % costs ~5 points: the networks cannot tell a confidently misheard other word ("bed", "house")
+from a command. Whisper, trained on 680k hours, hears those as the other words they are
+(`whisper_scores.py`); its errors are independent of the two networks'.
+
+Evidence per candidate word: fusion_embed's 11 numbers (FEATURE_NAMES there) and Whisper's
+(WHISPER_FEATURE_NAMES): the transcript log-probability of the word and its margin over the best
+rival word, the first-token log-probability, top flag, whether the greedy transcript is the word,
+another word or nothing, no-speech probability, average log-probability. The embed head, the kws
+fold nets (read from models/fusion_embed/) and Whisper's model.bin are hash-checked against the
+ones the classifier was trained beside. Plain numbers in JSON, no pickle.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from brave_sim.errors import BraveError
+from brave_sim.voice.dataset import SILENCE, UNKNOWN
+from brave_sim.voice.whisper_scores import WhisperEvidence
+
+FUSION_WHISPER_DIR = Path(__file__).resolve().parent / "models" / "fusion_whisper"
+META_FILE = "fusion_whisper.json"
+#: log-probabilities are clipped to this floor (a word Whisper never considered)
+LOGP_FLOOR = -30.0
+WHISPER_FEATURE_NAMES = ("wh_logp", "wh_margin", "wh_first_logp", "wh_is_top", "wh_says_word", "wh_says_other",
+                         "wh_says_nothing", "wh_no_speech", "wh_avg_logprob")
+
+
+def filled_word_logp(ev: WhisperEvidence) -> np.ndarray:
+    """Transcript log-probability of every word; a word not scored exactly (outside the top-k by
+    first token) gets its first-token log-probability (an upper bound), capped at the lowest
+    scored word's, so it never outranks a word that was scored."""
+    lp = np.asarray(ev.word_logp, np.float64).copy()
+    scored = ~np.isnan(lp)
+    if not scored.all():
+        cap = lp[scored].min() if scored.any() else 0.0
+        lp[~scored] = np.minimum(np.asarray(ev.first_logp)[~scored], cap)
+    return np.maximum(lp, LOGP_FLOOR)
+
+
+def whisper_candidate_features(ev: WhisperEvidence, words) -> np.ndarray:
+    """(n_words, len(WHISPER_FEATURE_NAMES)) Whisper's evidence for each word of `words` in turn."""
+    index = {w: i for i, w in enumerate(ev.words)}
+    lp_all = filled_word_logp(ev)
+    lp = lp_all[[index[w] for w in words]]
+    first = np.maximum(np.asarray(ev.first_logp, np.float64)[[index[w] for w in words]], LOGP_FLOOR)
+    top = int(np.argmax(lp))
+    says_other = float(ev.transcript != "" and ev.transcript not in index)
+    rows = []
+    for j, w in enumerate(words):
+        rival = np.max(np.delete(lp, j)) if len(lp) > 1 else LOGP_FLOOR
+        rows.append([lp[j], lp[j] - rival, first[j], float(j == top), float(ev.transcript == w), says_other,
+                     float(ev.transcript == ""), ev.no_speech_prob, max(ev.avg_logprob, LOGP_FLOOR)])
+    return np.asarray(rows, np.float64)
+
+
+class WhisperFusion:
+    """Back-end `fusion-whisper`: embed head + kws fold nets (ONNX) + Whisper tiny.en + the classifier."""
+
+    name = "fusion-whisper"
+    split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+
+    def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
+                 whisper_dir: str | os.PathLike | None = None):
+        from brave_sim.voice._onnx import cpu_session
+        from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
+        from brave_sim.voice.fusion import FusionModel, LogisticModel
+        from brave_sim.voice.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
+        from brave_sim.voice.whisper_scores import WhisperScorer, file_sha256, whisper_model_dir
+
+        model_dir = Path(model_dir) if model_dir else FUSION_WHISPER_DIR
+        meta_path = model_dir / META_FILE
+        if not meta_path.is_file():
+            raise BraveError(f"no fusion-whisper model in {model_dir} "
+                             "(train one: python -m brave_sim.voice.fusion_whisper_cv --export).")
+        self.meta = json.loads(meta_path.read_text())
+        names = tuple(FEATURE_NAMES) + WHISPER_FEATURE_NAMES
+        if tuple(self.meta["classifier"]["feature_names"]) != names:
+            raise BraveError("the fusion-whisper model was trained on other features; retrain it.")
+        want = self.meta["sha256"]
+        whisper_dir = Path(whisper_dir) if whisper_dir else whisper_model_dir()
+        for path, key, what in ((FUSION_EMBED_DIR / NETS_FILE, NETS_FILE, "kws fold nets"),
+                                (EMBED_DIR / WEIGHTS_FILE, "embed_head", "embed head"),
+                                (whisper_dir / "model.bin", "whisper_model_bin", "Whisper model")):
+            if not path.is_file() or file_sha256(path) != want[key]:
+                raise BraveError(f"the {what} ({path}) is not the one fusion-whisper was trained beside "
+                                 "(hash differs or file missing); restore it or retrain fusion-whisper.")
+        self.classes: list[str] = list(self.meta["classes"])
+        c = self.meta["classifier"]
+        self.model = FusionModel(LogisticModel.from_dict(c["ranker"]), LogisticModel.from_dict(c["verifier"]),
+                                 c["threshold"], names)
+        self.threshold = self.model.threshold if threshold is None else float(threshold)
+        self.embed = EmbedSpotter(EMBED_DIR)
+        if list(self.embed.classes) != self.classes:
+            raise BraveError("the embed head's classes differ from fusion-whisper's; retrain fusion-whisper.")
+        self._nets = cpu_session(FUSION_EMBED_DIR / NETS_FILE)
+        w = self.meta["whisper"]
+        self.whisper = WhisperScorer(self.words, n_frames=w["n_frames"], top_k=w["top_k"], model_dir=whisper_dir,
+                                     max_tokens=w["max_tokens"])
+        self._ignore = set(self.words) - set(words) if words is not None else set()
+
+    @property
+    def words(self) -> tuple[str, ...]:
+        return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
+
+    def candidates(self, samples: np.ndarray) -> tuple[list[str], np.ndarray]:
+        """(words, (n_words, features)): every source's evidence for each command word."""
+        from brave_sim.voice.features import fit_to_clip, log_mel
+        from brave_sim.voice.fusion_embed import candidate_features
+
+        kws = self._nets.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
+        words, f = candidate_features(self.embed.probabilities(samples), kws, self.classes)
+        return words, np.column_stack([f, whisper_candidate_features(self.whisper.score(samples), words)])
+
+    def decide(self, samples: np.ndarray) -> tuple[str, float]:
+        """The best word and P(it is right), before the threshold."""
+        words, feats = self.candidates(samples)
+        keep = [i for i, w in enumerate(words) if w not in self._ignore]
+        j, p = self.model.best(feats[keep])
+        return words[keep[j]], p
+
+    def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
+        word, p = self.decide(samples)
+        return (None, p) if p < self.threshold else (word, p)

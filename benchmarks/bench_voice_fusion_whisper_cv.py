@@ -32,14 +32,14 @@ def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--n-frames", type=int, default=300)
     p.add_argument("--top-k", type=int, default=4)
-    p.add_argument("--all-words-cache", action="store_true", help="derive top-k from an all-words cache")
+    p.add_argument("--from-top-k", type=int, default=None, help="derive top-k from a wider cached run (0: all)")
     p.add_argument("--resamples", type=int, default=200)
     a = p.parse_args()
     torch.set_num_threads(1)
     rows, emb, kws, sphinx, _ = pool(1)
     folders = rows["folder"]
-    if a.all_words_cache:
-        wev = [restrict_top_k(e, a.top_k) for e in whisper_evidence(rows, a.n_frames, None)]
+    if a.from_top_k is not None:
+        wev = [restrict_top_k(e, a.top_k) for e in whisper_evidence(rows, a.n_frames, a.from_top_k or None)]
     else:
         wev = whisper_evidence(rows, a.n_frames, a.top_k or None)
     tables, clip, words = whisper_tables(rows, sphinx, kws, emb, wev, CLASSES)

@@ -1,7 +1,8 @@
 """Does Whisper tiny.en's evidence lift fusion-embed's out-of-fold accuracy at 2 % false accepts?
 
-    python -m brave_sim.voice.fusion_whisper_cv [--n-frames 300] [--top-k 4]   # the out-of-fold table
-    python -m brave_sim.voice.fusion_whisper_cv --export [--out DIR]           # + build `fusion-whisper`
+    python -m brave_sim.voice.fusion_whisper_cv [--n-frames 300 500] [--top-k 4]   # the out-of-fold table
+    python -m brave_sim.voice.fusion_whisper_cv --n-frames 500 --from-top-k 4 --top-k 1 --export [--out DIR]
+        # the shipped `fusion-whisper` (k = 1 derived exactly from the cached top-4 run)
 
 Decided on non-test speakers only, on exactly fusion-embed's pool (`fusion_embed_cv`: the 68
 train+validation speakers with kws out-of-fold outputs, 851 command words, 319 other-speech clips,
@@ -12,7 +13,8 @@ stands; it is computed on the VAD-trimmed utterance the recogniser sees and cach
 /tmp/brave_whisper (keyed by the audio's hash and the settings).
 
 The bar, set before looking: a back-end is built only if fusion-embed + whisper beats
-fusion-embed by >= 2 points at 2 % false accepts out of fold.
+fusion-embed by >= 2 points at 2 % false accepts out of fold (it did: 90.5 % -> 96.6 %,
+docs/voice.md round 6).
 """
 from __future__ import annotations
 
@@ -76,7 +78,7 @@ def whisper_evidence(rows: dict, n_frames: int, top_k: int | None, max_tokens: i
 
 def restrict_top_k(ev, k: int):
     """The same evidence as if only the top-k words by first-token log-probability had been
-    scored exactly (what WhisperScorer(top_k=k) computes), from an all-words run."""
+    scored exactly (what WhisperScorer(top_k=k) computes), from a run that scored more words."""
     from brave_sim.voice.whisper_scores import WhisperEvidence
 
     if ev is None:
@@ -146,8 +148,8 @@ def main(argv=None) -> int:
     p.add_argument("--n-frames", type=int, nargs="+", default=[300],
                    help="Whisper contexts (10 ms log-mel frames) to compare; the first is exported")
     p.add_argument("--top-k", type=int, default=4, help="words scored exactly (0: all)")
-    p.add_argument("--all-words-cache", action="store_true",
-                   help="score every word (top_k None) and derive the top-k evidence from it")
+    p.add_argument("--from-top-k", type=int, default=None,
+                   help="derive the top-k evidence from a run that scored this many words exactly (0: all)")
     p.add_argument("--C", type=float, default=1.0)
     p.add_argument("--C-verify", type=float, default=0.1)
     p.add_argument("--target-fa", type=float, default=0.02)
@@ -169,9 +171,9 @@ def main(argv=None) -> int:
     fold_of_clip = speaker_fold_of_clips(rows)
     export_inputs = None
     for n in a.n_frames:
-        if a.all_words_cache:
-            wev_all = whisper_evidence(rows, n, None, threads=a.threads)
-            wev = wev_all if top_k is None else [restrict_top_k(e, top_k) for e in wev_all]
+        if a.from_top_k is not None:
+            wide = whisper_evidence(rows, n, a.from_top_k or None, threads=a.threads)
+            wev = wide if top_k is None else [restrict_top_k(e, top_k) for e in wide]
         else:
             wev = whisper_evidence(rows, n, top_k, threads=a.threads)
         rep = report[f"n_frames_{n}"] = {}

@@ -6,7 +6,8 @@
 Each back-end runs in its own process pinned to one CPU core (memory = that process's peak RSS).
 Real clips: the Speech Commands development set, held-out speakers only (those in
 models/kws_split.json "test"; every back-end was trained and tuned on the others). Synthetic clips: every
-vocabulary word said by espeak-ng voice variants that no model was trained on.
+vocabulary word said by espeak-ng voice variants that no model was trained on. Noise: for a back-end
+with a split, only the test noise files (evaluate.py, since round 7), their number in the clips column.
 """
 from __future__ import annotations
 
@@ -82,7 +83,9 @@ def main() -> int:
             real = run(backend, data, a.limit, a.model_dir)
             print(f"{backend} real per word: " + ", ".join(f"{w} {v:.0%}" for w, v in real["per_word"].items()),
                   flush=True)
-            lines.append(row(backend, f"real, held-out speakers ({real['n_clips']['command']} words)", real))
+            noise = real["n_clips"]["silence_segments"]
+            lines.append(row(backend, f"real, held-out speakers ({real['n_clips']['command']} words, "
+                                      f"{noise} {real.get('noise_files', 'all')} noise segments)", real))
             if synth:
                 s = run(backend, synth, None, a.model_dir)
                 print(f"{backend} espeak per word: " + ", ".join(f"{w} {v:.0%}" for w, v in s["per_word"].items()),

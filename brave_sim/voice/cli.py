@@ -20,6 +20,9 @@ def register(subparsers) -> None:
     p.add_argument("--backend", default=DEFAULT_BACKEND, choices=BACKENDS)
     p.add_argument("--model-dir", type=Path, default=None, help="model folder (kws, embed, fusion, whisper)")
     p.add_argument("--limit", type=int, default=None, help="at most N clips per folder")
+    p.add_argument("--all-noise", action="store_true",
+                   help="count every _silence_ file (before round 7), not only the test noise files of a "
+                        "back-end with a split")
     p.set_defaults(func=voice_eval)
 
     q = subparsers.add_parser("listen", help="recognise voice commands from a microphone, WAV files or a script",
@@ -45,7 +48,7 @@ def voice_eval(args) -> int:
     if args.limit is not None and args.limit < 1:
         raise BraveError("--limit must be at least 1.")
     recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir)
-    result = evaluate(args.dir, recognizer, args.limit)
+    result = evaluate(args.dir, recognizer, args.limit, all_noise=args.all_noise)
     print(format_report(result))
     if args.out:
         for path in write_report(result, args.out):

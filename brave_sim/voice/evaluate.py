@@ -4,7 +4,10 @@ Command words are scored right when the recognised word means the same command (
 counts); `_unknown_` and word folders outside the vocabulary (on, off) are non-command speech,
 where any command is a false accept; `_silence_` files are cut into 1 s segments of noise.
 Clips of speakers a trained back-end saw (train or threshold tuning, see kws_split.json) are
-left out, so its figures are for voices it never heard. Latency is the compute time from the
+left out, so its figures are for voices it never heard; likewise, for a back-end with a split,
+only the noise files of the test part (`dataset.noise_part(path) == "test"`) count: the train
+noise was learned from and the validation noise set thresholds (`all_noise=True` counts every
+noise file, as before round 7). Latency is the compute time from the
 end of the utterance to the command (VAD + recogniser), one thread.
 """
 from __future__ import annotations
@@ -16,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.voice._audio import read_wav, segments_of
-from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split
+from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part
 from brave_sim.voice.recognizer import CommandRecognizer
 
 NONE = "(none)"
@@ -31,11 +34,30 @@ def seen_speakers(recognizer: CommandRecognizer) -> set[str]:
     return set(speakers.get("train", [])) | set(speakers.get("val", []))
 
 
-def evaluate(data_dir, recognizer: CommandRecognizer, limit: int | None = None) -> dict:
+def has_split(recognizer: CommandRecognizer) -> bool:
+    """Whether the back-end was trained or tuned on part of the development data (kws_split.json)."""
+    path = getattr(recognizer.backend, "split_path", None)
+    return path is not None and Path(path).is_file()
+
+
+def held_out_clips(clips, seen: set[str], noise_test_only: bool):
+    """The clips a back-end never learned from or tuned on, and how many of each kind were left out."""
+    kept, left_speech, left_noise = [], 0, 0
+    for c in clips:
+        if c.folder == SILENCE and noise_test_only and noise_part(c.path, 0) != "test":
+            left_noise += 1
+        elif c.speaker is not None and c.speaker in seen:
+            left_speech += 1
+        else:
+            kept.append(c)
+    return kept, left_speech, left_noise
+
+
+def evaluate(data_dir, recognizer: CommandRecognizer, limit: int | None = None, all_noise: bool = False) -> dict:
     vocab = recognizer.vocabulary
     seen = seen_speakers(recognizer)
-    clips = [c for c in list_clips(data_dir) if c.speaker is None or c.speaker not in seen]
-    excluded = len(list_clips(data_dir)) - len(clips)
+    noise_test_only = has_split(recognizer) and not all_noise
+    clips, excluded, excluded_noise = held_out_clips(list_clips(data_dir), seen, noise_test_only)
     by_folder: dict[str, list] = {}
     for c in clips:
         by_folder.setdefault(c.folder, []).append(c)
@@ -50,7 +72,10 @@ def evaluate(data_dir, recognizer: CommandRecognizer, limit: int | None = None) 
                 command = recognizer.recognize(piece)
                 latencies.append(recognizer.last_timing["total_s"])
                 rows.append((folder, command.word if command else None))
-    return summarise(rows, latencies, vocab, recognizer.backend_name, excluded)
+    result = summarise(rows, latencies, vocab, recognizer.backend_name, excluded)
+    result["excluded_noise_files"] = int(excluded_noise)
+    result["noise_files"] = "test part only" if noise_test_only else "all"
+    return result
 
 
 def summarise(rows, latencies, vocab, backend: str, excluded: int = 0) -> dict:
@@ -125,7 +150,9 @@ def write_report(result: dict, out: Path) -> list[Path]:
 
 def format_report(result: dict) -> str:
     lines = [f"back-end {result['backend']}: {result['n_clips']}"
-             f" (left out {result['excluded_seen_speaker_clips']} clips of speakers it was tuned on)"]
+             f" (left out {result['excluded_seen_speaker_clips']} clips of speakers it was tuned on"
+             f" and {result.get('excluded_noise_files', 0)} noise files it learned from or was tuned on;"
+             f" noise files counted: {result.get('noise_files', 'all')})"]
     for word, acc in result["per_word"].items():
         lines.append(f"  {word:10s} {acc:6.1%}")
     acc = result["accuracy"]

@@ -12,6 +12,13 @@ rival word, the first-token log-probability, top flag, whether the greedy transc
 another word or nothing, no-speech probability, average log-probability. The embed head, the kws
 fold nets (read from models/fusion_embed/) and Whisper's model.bin are hash-checked against the
 ones the classifier was trained beside. Plain numbers in JSON, no pickle.
+
+Round 7 adds two optional features (EXTRA_FEATURE_NAMES), used when the model's JSON names them:
+`wh_says_known_other` (Whisper's transcript is a known word -- a vocabulary word or a Speech
+Commands non-command word, KNOWN_OTHER_WORDS -- that means something else than the candidate:
+round 6 accepted `off` as `up` / `stop` while Whisper said "off") and `speech_s` (seconds of
+speech the VAD kept: noise tends to be cut short or run the whole second). A model without them
+(round 6's, look 1) loads and decides exactly as before.
 """
 from __future__ import annotations
 
@@ -31,6 +38,10 @@ META_FILE = "fusion_whisper.json"
 LOGP_FLOOR = -30.0
 WHISPER_FEATURE_NAMES = ("wh_logp", "wh_margin", "wh_first_logp", "wh_is_top", "wh_says_word", "wh_says_other",
                          "wh_says_nothing", "wh_no_speech", "wh_avg_logprob")
+EXTRA_FEATURE_NAMES = ("wh_says_known_other", "speech_s")
+#: words of the development set that are not commands: a transcript naming one is a known other word
+KNOWN_OTHER_WORDS = ("on", "off")
+SAMPLE_RATE = 16000
 
 
 def filled_word_logp(ev: WhisperEvidence) -> np.ndarray:
@@ -61,6 +72,27 @@ def whisper_candidate_features(ev: WhisperEvidence, words) -> np.ndarray:
     return np.asarray(rows, np.float64)
 
 
+def extra_candidate_features(ev: WhisperEvidence, words, n_samples: int, vocabulary=None) -> np.ndarray:
+    """(n_words, len(EXTRA_FEATURE_NAMES)): transcript is a known word meaning something else than
+    the candidate; seconds of speech the VAD kept."""
+    from brave_sim.voice.vocabulary import DEFAULT
+
+    vocab = vocabulary or DEFAULT
+    said = ev.transcript
+    meaning = (lambda w: (vocab.command(w).kind, vocab.command(w).value) if w in vocab else ("other", w))
+    known = said in vocab or said in KNOWN_OTHER_WORDS
+    rows = [[float(known and meaning(said) != meaning(w)), n_samples / SAMPLE_RATE] for w in words]
+    return np.asarray(rows, np.float64)
+
+
+def all_candidate_features(ev: WhisperEvidence, words, n_samples: int) -> np.ndarray:
+    """Whisper's base and extra features side by side (ALL_WHISPER_FEATURE_NAMES)."""
+    return np.column_stack([whisper_candidate_features(ev, words), extra_candidate_features(ev, words, n_samples)])
+
+
+ALL_WHISPER_FEATURE_NAMES = WHISPER_FEATURE_NAMES + EXTRA_FEATURE_NAMES
+
+
 class WhisperFusion:
     """Back-end `fusion-whisper`: embed head + kws fold nets (ONNX) + Whisper tiny.en + the classifier."""
 
@@ -79,11 +111,16 @@ class WhisperFusion:
         meta_path = model_dir / META_FILE
         if not meta_path.is_file():
             raise BraveError(f"no fusion-whisper model in {model_dir} "
-                             "(train one: python -m brave_sim.voice.fusion_whisper_cv --export).")
+                             "(train one: python -m brave_sim.voice.fusion_whisper_margin_cv --export known_other).")
         self.meta = json.loads(meta_path.read_text())
-        names = tuple(FEATURE_NAMES) + WHISPER_FEATURE_NAMES
-        if tuple(self.meta["classifier"]["feature_names"]) != names:
+        names = tuple(self.meta["classifier"]["feature_names"])
+        known = tuple(FEATURE_NAMES) + ALL_WHISPER_FEATURE_NAMES
+        n_base = len(FEATURE_NAMES) + len(WHISPER_FEATURE_NAMES)
+        extra = names[n_base:]
+        if names[:n_base] != known[:n_base] or not set(extra) <= set(EXTRA_FEATURE_NAMES) \
+                or len(set(extra)) != len(extra):
             raise BraveError("the fusion-whisper model was trained on other features; retrain it.")
+        self._columns = [known.index(n) for n in names]
         want = self.meta["sha256"]
         whisper_dir = Path(whisper_dir) if whisper_dir else whisper_model_dir()
         for path, key, what in ((FUSION_EMBED_DIR / NETS_FILE, NETS_FILE, "kws fold nets"),
@@ -117,7 +154,8 @@ class WhisperFusion:
 
         kws = self._nets.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
         words, f = candidate_features(self.embed.probabilities(samples), kws, self.classes)
-        return words, np.column_stack([f, whisper_candidate_features(self.whisper.score(samples), words)])
+        ev = self.whisper.score(samples)
+        return words, np.column_stack([f, all_candidate_features(ev, words, len(samples))])[:, self._columns]
 
     def decide(self, samples: np.ndarray) -> tuple[str, float]:
         """The best word and P(it is right), before the threshold."""

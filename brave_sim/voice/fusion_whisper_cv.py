@@ -14,7 +14,9 @@ stands; it is computed on the VAD-trimmed utterance the recogniser sees and cach
 
 The bar, set before looking: a back-end is built only if fusion-embed + whisper beats
 fusion-embed by >= 2 points at 2 % false accepts out of fold (it did: 90.5 % -> 96.6 %,
-docs/voice.md round 6).
+docs/voice.md round 6). Since round 7 the shipped model comes from `fusion_whisper_margin_cv`
+(threshold at the 1 % point, one more feature); `--export` here rebuilds round 6's model (look 1,
+kept in docs/results/voice/fusion_whisper_test_look1/).
 """
 from __future__ import annotations
 

@@ -6,10 +6,15 @@ from brave_sim.cli import main
 
 def _small_set(tmp_path, speech_dir, heldout_clips):
     root = tmp_path / "speech"
-    for folder, n in (("stop", 3), ("yes", 3), ("on", 2), ("_unknown_", 3), ("_silence_", 2)):
+    from brave_sim.voice.dataset import noise_part
+
+    for folder, n in (("stop", 3), ("yes", 3), ("on", 2), ("_unknown_", 3)):
         (root / folder).mkdir(parents=True)
         for p in heldout_clips(folder, n):
             shutil.copy(p, root / folder / p.name)
+    (root / "_silence_").mkdir()
+    for p in [p for p in sorted((speech_dir / "_silence_").glob("*.wav")) if noise_part(p) == "test"][:2]:
+        shutil.copy(p, root / "_silence_" / p.name)   # test noise: what a back-end with a split counts
     return root
 
 
@@ -42,3 +47,40 @@ def test_listen_script_prints_commands(capsys):
     assert main(["listen", "--script", "0.5:right,2:yes"]) == 0
     out = capsys.readouterr().out
     assert "said 'right'" in out and "said 'yes'" in out and "latency" in out
+
+
+def test_voice_eval_counts_only_test_noise_for_a_backend_with_a_split(tmp_path, speech_dir, heldout_clips):
+    """Train noise was learned from and validation noise set thresholds: only test noise counts,
+    and how many files were left out is reported; --all-noise counts every file (before round 7)."""
+    from brave_sim.voice.dataset import noise_part
+
+    root = tmp_path / "speech"
+    (root / "stop").mkdir(parents=True)
+    for p in heldout_clips("stop", 1):
+        shutil.copy(p, root / "stop" / p.name)
+    (root / "_silence_").mkdir()
+    noise = sorted((speech_dir / "_silence_").glob("*.wav"))
+    picked = {part: [p for p in noise if noise_part(p) == part][:n] for part, n in (("train", 2), ("val", 1),
+                                                                                   ("test", 2))}
+    for files in picked.values():
+        for p in files:
+            shutil.copy(p, root / "_silence_" / p.name)
+    out, out_all = tmp_path / "out", tmp_path / "out_all"
+    assert main(["voice-eval", str(root), "--backend", "kws", "--out", str(out)]) == 0
+    r = json.loads((out / "voice_eval.json").read_text())
+    assert r["n_clips"]["silence_segments"] == 2 and r["excluded_noise_files"] == 3
+    assert r["noise_files"] == "test part only"
+    assert main(["voice-eval", str(root), "--backend", "kws", "--all-noise", "--out", str(out_all)]) == 0
+    r = json.loads((out_all / "voice_eval.json").read_text())
+    assert r["n_clips"]["silence_segments"] == 5 and r["excluded_noise_files"] == 0 and r["noise_files"] == "all"
+
+
+def test_held_out_clips_keeps_noise_of_every_part_for_a_backend_without_a_split(speech_dir):
+    from brave_sim.voice.dataset import list_clips
+    from brave_sim.voice.evaluate import held_out_clips
+
+    clips = [c for c in list_clips(speech_dir) if c.folder == "_silence_"]
+    kept, left_speech, left_noise = held_out_clips(clips, set(), noise_test_only=False)
+    assert len(kept) == len(clips) and left_speech == left_noise == 0
+    kept, _, left_noise = held_out_clips(clips, set(), noise_test_only=True)
+    assert 0 < len(kept) < len(clips) and len(kept) + left_noise == len(clips)

@@ -15,7 +15,6 @@ import statistics
 import time
 
 import mujoco
-import numpy as np
 
 from brave_sim.backends.mujoco_backend import MujocoBackend
 from brave_sim.sim import load_physics

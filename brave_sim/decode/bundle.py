@@ -13,7 +13,6 @@ not listed, a hash that does not match, or anything that looks like a pickle.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import platform
 import shutil
@@ -27,6 +26,7 @@ from safetensors.numpy import load_file as load_arrays
 from safetensors.numpy import save_file as save_arrays
 
 from brave_sim.errors import BraveError
+from brave_sim.hashing import file_sha256
 
 FORMAT = "brave-decoder-bundle"
 FORMAT_VERSION = 1
@@ -105,7 +105,7 @@ def save_bundle(model, path, metadata: dict | None = None, onnx: bool = True) ->
             from brave_sim.decode.onnx_export import export_onnx
 
             export_onnx(model, tmp / ONNX_FILE)
-        manifest["files"] = {f.name: _sha256(f) for f in sorted(tmp.iterdir())}
+        manifest["files"] = {f.name: file_sha256(f) for f in sorted(tmp.iterdir())}
         (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1))
         if path.exists():
             shutil.rmtree(path)
@@ -148,7 +148,7 @@ def verify_bundle(path) -> dict:
         f = path / name
         if not f.is_file():
             raise BraveError(f"bundle {path} lacks {name}, which its manifest lists.")
-        if _sha256(f) != digest:
+        if file_sha256(f) != digest:
             raise BraveError(f"bundle file {f} was altered (its sha256 does not match the manifest).")
     return manifest
 
@@ -214,14 +214,6 @@ def _load_forest(file: Path):
 
 
 # ---------------------------------------------------------------- helpers
-def _sha256(file: Path) -> str:
-    h = hashlib.sha256()
-    with open(file, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _is_pickle_bytes(head: bytes) -> bool:
     """Pickle protocol 2-5 streams start with PROTO (0x80) and the protocol number."""
     return len(head) >= 2 and head[0] == 0x80 and 2 <= head[1] <= 5

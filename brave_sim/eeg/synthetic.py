@@ -285,7 +285,7 @@ def calibration_schedule(n_trials: int, classes, seed: int, sfreq: float, trial_
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5C4ED]))
     order = list(np.repeat(list(classes), int(n_trials)))
     rng.shuffle(order)
-    labels, trials, t = [], [], 0.0
+    labels, trials = [], []
     n_lead = int(round(lead_in_s * sfreq))
     labels.append(np.full(n_lead, "idle", dtype=object))
     n_done = n_lead

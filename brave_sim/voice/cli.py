@@ -1,8 +1,6 @@
 """`brave voice-eval` (measure a back-end on labelled clips) and `brave listen` (live or scripted)."""
 from __future__ import annotations
 
-import argparse
-import time
 from pathlib import Path
 
 from brave_sim.errors import BraveError

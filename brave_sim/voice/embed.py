@@ -8,7 +8,6 @@ validation speakers. The head's forward pass is numpy, so inference needs no tor
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.hashing import file_sha256
 from brave_sim.voice.backends import top_word
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
@@ -61,7 +61,7 @@ class EmbedHead:
         if not weights.is_file() or not meta_path.is_file():
             raise BraveError(f"no embed head in {model_dir} (train one: python -m brave_sim.voice.train_embed).")
         self.meta = json.loads(meta_path.read_text())
-        digest = hashlib.sha256(weights.read_bytes()).hexdigest()
+        digest = file_sha256(weights)
         if digest != self.meta.get("sha256", {}).get(WEIGHTS_FILE):
             raise BraveError(f"{weights} does not match the hash in {META_FILE}; retrain or restore both files.")
         state = load_file(str(weights))

@@ -11,7 +11,6 @@ Both are stored as plain numbers in JSON (no pickle).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.hashing import file_sha256
 from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
@@ -128,7 +128,7 @@ class FusionModel:
 
 def _check_hashes(model_dir: Path, meta: dict) -> None:
     for name, want in meta.get("sha256", {}).items():
-        got = hashlib.sha256((model_dir / name).read_bytes()).hexdigest()
+        got = file_sha256(model_dir / name)
         if got != want:
             raise BraveError(f"{model_dir / name} does not match the hash in fusion.json; "
                              "reinstall or retrain the fusion model.")

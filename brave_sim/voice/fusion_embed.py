@@ -18,7 +18,6 @@ numbers in JSON and ONNX, no pickle.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.hashing import file_sha256
 from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
@@ -65,10 +65,6 @@ def candidate_features(embed_p: np.ndarray, kws_ps: np.ndarray, classes: list[st
     return words, np.column_stack([network_candidate_features(embed_p, classes, entropy=True), kws])
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 class EmbedKwsFusion:
     """Back-end `fusion-embed`: shipped embed head + kws fold nets (ONNX) + the fused classifier."""
 
@@ -85,11 +81,11 @@ class EmbedKwsFusion:
             raise BraveError(f"no fusion-embed model in {model_dir} "
                              "(train one: python -m brave_sim.voice.fusion_embed_cv --export).")
         self.meta = json.loads(meta_path.read_text())
-        if _sha256(model_dir / NETS_FILE) != self.meta["sha256"][NETS_FILE]:
+        if file_sha256(model_dir / NETS_FILE) != self.meta["sha256"][NETS_FILE]:
             raise BraveError(f"{model_dir / NETS_FILE} does not match the hash in {META_FILE}; "
                              "retrain or restore the fusion-embed model.")
         embed_dir = Path(embed_dir) if embed_dir else EMBED_DIR
-        if _sha256(embed_dir / WEIGHTS_FILE) != self.meta["sha256"]["embed_head"]:
+        if file_sha256(embed_dir / WEIGHTS_FILE) != self.meta["sha256"]["embed_head"]:
             raise BraveError(f"the embed head in {embed_dir} is not the one fusion-embed was trained beside; "
                              "retrain fusion-embed (python -m brave_sim.voice.fusion_embed_cv --export).")
         if tuple(self.meta["classifier"]["feature_names"]) != FEATURE_NAMES:

@@ -105,7 +105,8 @@ class WhisperFusion:
         from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
         from brave_sim.voice.fusion import FusionModel, LogisticModel
         from brave_sim.voice.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
-        from brave_sim.voice.whisper_scores import WhisperScorer, file_sha256, whisper_model_dir
+        from brave_sim.hashing import file_sha256
+        from brave_sim.voice.whisper_scores import WhisperScorer, whisper_model_dir
 
         model_dir = Path(model_dir) if model_dir else FUSION_WHISPER_DIR
         meta_path = model_dir / META_FILE

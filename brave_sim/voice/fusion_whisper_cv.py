@@ -206,7 +206,8 @@ def export(out: Path, X, y, n_w, C, C_verify, threshold, report, whisper_setting
     from brave_sim.voice.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
     from brave_sim.voice.fusion_whisper import META_FILE, WHISPER_FEATURE_NAMES
     from brave_sim.voice.train_fusion import fit_classifier
-    from brave_sim.voice.whisper_scores import file_sha256, whisper_model_dir
+    from brave_sim.hashing import file_sha256
+    from brave_sim.voice.whisper_scores import whisper_model_dir
 
     model = fit_classifier(X, y, n_w, C, C_verify)
     model.threshold = threshold

@@ -251,7 +251,8 @@ def export(out: Path, r: dict, n_w: int, C, C_verify, threshold, report, variant
     from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
     from brave_sim.voice.fusion_whisper import META_FILE
     from brave_sim.voice.train_fusion import fit_classifier
-    from brave_sim.voice.whisper_scores import file_sha256, whisper_model_dir
+    from brave_sim.hashing import file_sha256
+    from brave_sim.voice.whisper_scores import whisper_model_dir
 
     fit = r["trainable"][r["clip"]]
     model = fit_classifier(r["X"][fit], r["y"][fit], n_w, C, C_verify)

@@ -15,13 +15,13 @@ Trained nets are cached (`<cache>/kws_net_seed<k>.safetensors`) so a rerun only 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from brave_sim.hashing import file_sha256
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import default_cache_dir
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, load_split, tuning_pieces
@@ -62,7 +62,6 @@ def tune_threshold_on(proba: np.ndarray, folders: list[str], passed: np.ndarray,
 
 def _net_weights(seed: int, cache: Path, data: Path, meta: dict):
     """One more ensemble member trained as the shipped ones were (cached by seed)."""
-    import torch
     from safetensors.torch import load_file, save_file
 
     from brave_sim.voice._kws_net import KeywordNet
@@ -136,7 +135,7 @@ def grow(seeds, model_dir: Path = MODELS_DIR, out: Path | None = None, data: Pat
                 "the recogniser runs) each stay <= 2%; never tuned on the test speakers",
                 "grown_by": "brave_sim.voice.grow_kws"})
     new.pop("threshold_tuned_in_training", None)
-    new["sha256"] = {f: hashlib.sha256((out / f).read_bytes()).hexdigest() for f in ("kws.onnx", "kws.safetensors")}
+    new["sha256"] = {f: file_sha256(out / f) for f in ("kws.onnx", "kws.safetensors")}
     (out / "kws.json").write_text(json.dumps(new, indent=1) + "\n")
     if out != model_dir:
         (out / "kws_split.json").write_text((model_dir / "kws_split.json").read_text())

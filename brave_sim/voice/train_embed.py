@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.hashing import file_sha256
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import read_wav
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part, tuning_pieces
@@ -324,7 +325,7 @@ def export(out: Path, mean, std, members, kind: str, config: dict, figures: dict
             "utterance_samples": UTTERANCE_SAMPLES, "embedding": "google/speech_embedding/1 via openwakeword==0.5.1 "
             "resources/models/{melspectrogram,embedding_model}.onnx", "config": config,
             "figures": figures, "split": "models/kws_split.json (trained on train, tuned on val)",
-            "sha256": {WEIGHTS_FILE: hashlib.sha256((out / WEIGHTS_FILE).read_bytes()).hexdigest()}}
+            "sha256": {WEIGHTS_FILE: file_sha256(out / WEIGHTS_FILE)}}
     (out / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
     (out / WEIGHTS_FILE).chmod(0o644)
     return meta

@@ -16,13 +16,13 @@
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from brave_sim.hashing import file_sha256
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.fusion import FEATURE_NAMES, FUSION_DIR, FusionModel, LogisticModel, candidate_features
 from brave_sim.voice.sphinx_scores import SphinxEvidence, SphinxScorer
@@ -247,7 +247,7 @@ def main(argv=None) -> int:
             "note": "network: mean softmax of 5 fold nets (each trained on 4/5 of the 85 train+val "
                     "speakers); classifier and threshold fitted on their out-of-fold outputs; the "
                     "test speakers of kws_split.json were never used",
-            "sha256": {net_file: hashlib.sha256((a.out / net_file).read_bytes()).hexdigest()}}
+            "sha256": {net_file: file_sha256(a.out / net_file)}}
     (a.out / "fusion.json").write_text(json.dumps(meta, indent=1) + "\n")
     print(f"threshold {th:.3f}; wrote {a.out} in {time.perf_counter() - t0:.0f} s")
     return 0

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.hashing import file_sha256
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import default_cache_dir, espeak, read_wav
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, noise_part, split_speakers
@@ -261,7 +262,7 @@ def train(data: Path, out: Path, epochs: int = 40, copies: int = 10, seed: int =
     meta = {"classes": classes, "threshold": threshold, "output": "probs", "n_nets": n_nets,
             "width": width, "vtlp": vtlp, "features": "brave_sim.voice.features.log_mel",
             "train_examples_per_epoch": int(len(ytr) // copies), "epochs": epochs, "seed": seed,
-            "sha256": {f: hashlib.sha256((out / f).read_bytes()).hexdigest()
+            "sha256": {f: file_sha256(out / f)
                        for f in ("kws.onnx", "kws.safetensors")}}
     (out / "kws.json").write_text(json.dumps(meta, indent=1) + "\n")
     (out / "kws_split.json").write_text(json.dumps(split, indent=1) + "\n")

@@ -45,11 +45,11 @@ class _Boom:
 
 
 def test_pickle_is_refused_even_when_listed_with_a_correct_hash(bundle_copy):
-    from brave_sim.decode.bundle import _sha256
+    from brave_sim.hashing import file_sha256
 
     (bundle_copy / "extra.bin").write_bytes(pickle.dumps(_Boom()))
     manifest = json.loads((bundle_copy / MANIFEST).read_text())
-    manifest["files"]["extra.bin"] = _sha256(bundle_copy / "extra.bin")
+    manifest["files"]["extra.bin"] = file_sha256(bundle_copy / "extra.bin")
     (bundle_copy / MANIFEST).write_text(json.dumps(manifest))
     with pytest.raises(BraveError, match="pickle"):
         load_bundle(bundle_copy)

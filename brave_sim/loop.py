@@ -308,7 +308,8 @@ class _Episode:
                                          nudge_min=sc.control.nudge_min,
                                          nudge_reset_s=sc.control.nudge_reset_s,
                                          nudge_reset_on_mode=sc.control.nudge_reset_on_mode,
-                                         nudge_growth=sc.control.nudge_growth)
+                                         nudge_growth=sc.control.nudge_growth,
+                                         nudge_reset_on_pose=sc.control.nudge_reset_on_pose)
         self.smoother = TrajectorySmoother(self.limits, sc.control.control_period_s, start)
         if self.out is not None and sc.record.rerun:
             names = self.source.info.ch_names if self.source is not None else ()

@@ -55,6 +55,9 @@ class ControlConfig(_Section):
     #: > 1: the step grows back by this factor (up to K_h) from the third nudge in a row the
     #: same way (Rprop-like); 1 = off, the step only halves
     nudge_growth: float = Field(1.0, ge=1, le=4)
+    #: a pose word (grip, open, ...) restores K_h for every joint: what follows a pose (the
+    #: lift after the grip) is a new sub-task, not the bisection of the last target
+    nudge_reset_on_pose: bool = False
 
 
 class EEGConfig(_Section):
@@ -189,6 +192,9 @@ class UserConfig(_Section):
     regrasp_after_s: float = Field(1.0, ge=0.1, le=10)
     #: judge a joint placed only once the user's own last nudge could be seen landed
     accept_after_landing: bool = False
+    #: say the next fine nudge only once the last one could be seen landed (the same time as
+    #: accept_after_landing), not as soon as the word could have been heard
+    nudge_after_landing: bool = False
 
     @model_validator(mode="after")
     def _check_reject(self):

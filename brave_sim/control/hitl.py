@@ -20,7 +20,9 @@ target for ever; a halving one cannot. Every nudge's step is logged (`nudge_log`
 With `nudge_growth` > 1 (off: 1) the step also grows back: from the third nudge in a row the
 same way (two steps taken without crossing the target, so it is at least two steps off) each
 one multiplies the step by `nudge_growth`, up to K_h (as Rprop adapts its step), so a small
-step left from one target does not crawl to the next.
+step left from one target does not crawl to the next. With `nudge_reset_on_pose` (off) a pose
+word restores K_h for every joint: the lift after the grip is a new sub-task, and a step halved
+while placing the elbow for the reach would otherwise crawl through it.
 """
 from __future__ import annotations
 
@@ -73,7 +75,7 @@ class HITLController:
                  reaction_s: float = 0.35, run_gap_s: float = RUN_GAP_S,
                  nudge_halving: bool = False, nudge_min: float = 0.125,
                  nudge_reset_s: float | None = 3.0, nudge_reset_on_mode: bool = True,
-                 nudge_growth: float = 1.0):
+                 nudge_growth: float = 1.0, nudge_reset_on_pose: bool = False):
         if mode not in MODE_JOINTS:
             raise ValueError(f"unknown mode {mode!r}")
         if not 0 < nudge_min <= 1:
@@ -98,6 +100,7 @@ class HITLController:
         self.nudge_reset_s = None if nudge_reset_s is None else float(nudge_reset_s)
         self.nudge_reset_on_mode = bool(nudge_reset_on_mode)
         self.nudge_growth = float(nudge_growth)
+        self.nudge_reset_on_pose = bool(nudge_reset_on_pose)
         n = len(self._targets)
         #: per joint: the voice step now (rad), the sign and time of its last nudge
         self._step = np.full(n, self.kh)
@@ -149,6 +152,8 @@ class HITLController:
             new = self._targets.copy()
             new[2:] = pose_angles(str(command.value), self.limits)
             self._targets = self.limits.clip(new)
+            if self.nudge_halving and self.nudge_reset_on_pose:
+                self._reset_steps()  # a new sub-task: start coarse again
             return {"event": "pose", "t": t, "pose": command.value}
         if kind == "nudge":
             value = float(command.value)

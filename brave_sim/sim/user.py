@@ -128,6 +128,11 @@ class UserSettings:
     #: expected recognition delay + the servo's step time + reaction), not on a position seen
     #: while that step was still on its way (the arm can pass through the target mid-step)
     accept_after_landing: bool = False
+    #: say the next one-at-a-time nudge (fine travel; coarse pipelined nudges are unchanged)
+    #: only once the last one could be seen landed (the same time as accept_after_landing), not
+    #: once the word could have been heard: a position seen while the step is still on its way
+    #: is not where it stops
+    nudge_after_landing: bool = False
     extra: dict = field(default_factory=dict)
 
 
@@ -167,7 +172,7 @@ class SimulatedUser:
         self._step_seen: dict[str, float] = {}
         self._watch: tuple[str, float, float] | None = None
         self._last_nudge_land = -np.inf
-        #: accept_after_landing: when the last nudge said can be seen landed
+        #: accept_after_landing / nudge_after_landing: when the last nudge said can be seen landed
         self._nudge_seen_landed = -np.inf
         self._obs: Observation | None = None
 
@@ -232,7 +237,8 @@ class SimulatedUser:
         self.events.append({"event": "user_says", "t": t, "word": word, "phase": self.phase})
         if self.s.step_from_arm and word in (self.s.nudge_plus, self.s.nudge_minus):
             self._watch_nudge(t, done)
-        if self.s.accept_after_landing and word in (self.s.nudge_plus, self.s.nudge_minus):
+        if ((self.s.accept_after_landing or self.s.nudge_after_landing)
+                and word in (self.s.nudge_plus, self.s.nudge_minus)):
             self._nudge_seen_landed = (done + self.s.expect_latency_s + NUDGE_SETTLE_S
                                        + self.s.reaction_delay_s)
         return True
@@ -355,13 +361,13 @@ class SimulatedUser:
             self.intent = "idle"
             if self._within_since is None:
                 self._within_since = t
-            if (t - self._within_since >= self.s.dwell_s and t >= self._settle_until
-                    and t >= self._nudge_seen_landed):
+            landed = not self.s.accept_after_landing or t >= self._nudge_seen_landed
+            if t - self._within_since >= self.s.dwell_s and t >= self._settle_until and landed:
                 self._advance_phase(t, obs)
                 return self.intent
             return self._maybe_reject(t)  # a stray movement off the target is rejected too
         self._within_since = None
-        if t < self._settle_until and abs(error) <= self.s.nudge_zone_rad:
+        if t < self._nudge_wait_until() and abs(error) <= self.s.nudge_zone_rad:
             self.intent = "idle"  # a nudge is on its way: wait to see it land
             return self._maybe_reject(t)
         if name == "grasp" and self.s.use_poses and not holding_reach:
@@ -373,7 +379,7 @@ class SimulatedUser:
             return self._maybe_reject(t)
         if self.s.drive_speed_rad_s <= 0:  # imagery moves nothing (K_a = 0): voice alone
             self.intent = "idle"
-            if t >= self._settle_until:
+            if t >= self._nudge_wait_until():
                 self._say(self._nudge_word(error), t)
             return self.intent
         direction = "right" if error > 0 else "left"
@@ -399,6 +405,14 @@ class SimulatedUser:
             self.intent = "idle"
             self._say(self._nudge_word(error), t)
         return self._maybe_reject(t)
+
+    def _nudge_wait_until(self) -> float:
+        """Until when a fine nudge waits: the last word's expected effect, and with
+        `nudge_after_landing` also the last nudge's step seen landed (its own words' timing and
+        the servo's step time, nothing the controller reports)."""
+        if self.s.nudge_after_landing:
+            return max(self._settle_until, self._nudge_seen_landed)
+        return self._settle_until
 
     def _nudge_word(self, towards: float) -> str:
         """The nudge word that moves the active joint the way of `towards` (> 0: plus)."""

@@ -44,6 +44,26 @@ KNOWN_OTHER_WORDS = ("on", "off")
 SAMPLE_RATE = 16000
 
 
+def input_files(whisper_dir=None) -> list[tuple[Path, str, str]]:
+    """(path, hash key, what) of every file fusion-whisper runs beside: written by the exports,
+    checked at load, so a swapped network or Whisper model is one clear sentence."""
+    from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE
+    from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
+    from brave_sim.voice.whisper_scores import whisper_model_dir
+
+    whisper_dir = Path(whisper_dir) if whisper_dir else whisper_model_dir()
+    return [(FUSION_EMBED_DIR / NETS_FILE, NETS_FILE, "kws fold nets"),
+            (EMBED_DIR / WEIGHTS_FILE, "embed_head", "embed head"),
+            (whisper_dir / "model.bin", "whisper_model_bin", "Whisper model")]
+
+
+def input_hashes() -> dict[str, str]:
+    """sha256 of each input file, by hash key (the model JSON's `sha256`)."""
+    from brave_sim.hashing import file_sha256
+
+    return {key: file_sha256(path) for path, key, _ in input_files()}
+
+
 def filled_word_logp(ev: WhisperEvidence) -> np.ndarray:
     """Transcript log-probability of every word; a word not scored exactly (outside the top-k by
     first token) gets its first-token log-probability (an upper bound), capped at the lowest
@@ -102,11 +122,11 @@ class WhisperFusion:
     def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
                  whisper_dir: str | os.PathLike | None = None):
         from brave_sim.voice._onnx import cpu_session
-        from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
+        from brave_sim.voice.embed import EMBED_DIR, EmbedSpotter
         from brave_sim.voice.fusion import FusionModel, LogisticModel
         from brave_sim.voice.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
         from brave_sim.hashing import file_sha256
-        from brave_sim.voice.whisper_scores import WhisperScorer, whisper_model_dir
+        from brave_sim.voice.whisper_scores import WhisperScorer
 
         model_dir = Path(model_dir) if model_dir else FUSION_WHISPER_DIR
         meta_path = model_dir / META_FILE
@@ -123,10 +143,7 @@ class WhisperFusion:
             raise BraveError("the fusion-whisper model was trained on other features; retrain it.")
         self._columns = [known.index(n) for n in names]
         want = self.meta["sha256"]
-        whisper_dir = Path(whisper_dir) if whisper_dir else whisper_model_dir()
-        for path, key, what in ((FUSION_EMBED_DIR / NETS_FILE, NETS_FILE, "kws fold nets"),
-                                (EMBED_DIR / WEIGHTS_FILE, "embed_head", "embed head"),
-                                (whisper_dir / "model.bin", "whisper_model_bin", "Whisper model")):
+        for path, key, what in input_files(whisper_dir):
             if not path.is_file() or file_sha256(path) != want[key]:
                 raise BraveError(f"the {what} ({path}) is not the one fusion-whisper was trained beside "
                                  "(hash differs or file missing); restore it or retrain fusion-whisper.")

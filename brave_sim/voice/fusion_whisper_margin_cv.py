@@ -247,12 +247,8 @@ def main(argv=None) -> int:
 def export(out: Path, r: dict, n_w: int, C, C_verify, threshold, report, variant: str) -> None:
     """Refit the variant's ranker + verifier on every trainable clip; threshold from its CV."""
     from brave_sim.voice._fusion_cv import CLASSES
-    from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE
-    from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
-    from brave_sim.voice.fusion_whisper import META_FILE
+    from brave_sim.voice.fusion_whisper import META_FILE, input_hashes
     from brave_sim.voice.train_fusion import fit_classifier
-    from brave_sim.hashing import file_sha256
-    from brave_sim.voice.whisper_scores import whisper_model_dir
 
     fit = r["trainable"][r["clip"]]
     model = fit_classifier(r["X"][fit], r["y"][fit], n_w, C, C_verify)
@@ -271,9 +267,7 @@ def export(out: Path, r: dict, n_w: int, C, C_verify, threshold, report, variant
                     "and threshold fitted on out-of-fold outputs of the 68 train+val speakers with kws fold "
                     "outputs (plus the validation-noise pool where the variant says so); the test speakers "
                     "of kws_split.json and the test noise files were never used",
-            "sha256": {NETS_FILE: file_sha256(FUSION_EMBED_DIR / NETS_FILE),
-                       "embed_head": file_sha256(EMBED_DIR / WEIGHTS_FILE),
-                       "whisper_model_bin": file_sha256(whisper_model_dir() / "model.bin")}}
+            "sha256": input_hashes()}
     (out / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
 
 

@@ -118,8 +118,10 @@ class FusionModel:
                 "verifier": self.verifier.to_dict(), "threshold": self.threshold}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "FusionModel":
-        if tuple(d["feature_names"]) != FEATURE_NAMES:
+    def from_dict(cls, d: dict, feature_names: tuple[str, ...] = FEATURE_NAMES) -> "FusionModel":
+        """The classifier of a model JSON, refused unless it was trained on `feature_names`
+        (fusion's own by default; fusion-embed and fusion-whisper pass theirs)."""
+        if tuple(d["feature_names"]) != tuple(feature_names):
             raise BraveError("the fusion model was trained on other features; retrain it "
                              "(python -m brave_sim.voice.train_fusion).")
         return cls(LogisticModel.from_dict(d["ranker"]), LogisticModel.from_dict(d["verifier"]),

@@ -29,7 +29,7 @@ from brave_sim.hashing import file_sha256
 from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
-from brave_sim.voice.fusion import FusionModel, LogisticModel
+from brave_sim.voice.fusion import FusionModel
 
 FUSION_EMBED_DIR = Path(__file__).resolve().parent / "models" / "fusion_embed"
 META_FILE = "fusion_embed.json"
@@ -65,6 +65,11 @@ def candidate_features(embed_p: np.ndarray, kws_ps: np.ndarray, classes: list[st
     return words, np.column_stack([network_candidate_features(embed_p, classes, entropy=True), kws])
 
 
+def fold_net_probabilities(session, samples: np.ndarray) -> np.ndarray:
+    """(n_nets, classes): each kws fold net's softmax of the utterance centred in one second."""
+    return session.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
+
+
 class EmbedKwsFusion:
     """Back-end `fusion-embed`: shipped embed head + kws fold nets (ONNX) + the fused classifier."""
 
@@ -91,9 +96,7 @@ class EmbedKwsFusion:
         if tuple(self.meta["classifier"]["feature_names"]) != FEATURE_NAMES:
             raise BraveError("the fusion-embed model was trained on other features; retrain it.")
         self.classes: list[str] = list(self.meta["classes"])
-        c = self.meta["classifier"]
-        self.model = FusionModel(LogisticModel.from_dict(c["ranker"]), LogisticModel.from_dict(c["verifier"]),
-                                 c["threshold"], FEATURE_NAMES)
+        self.model = FusionModel.from_dict(self.meta["classifier"], FEATURE_NAMES)
         self.threshold = self.model.threshold if threshold is None else float(threshold)
         self.embed = EmbedSpotter(embed_dir)
         if list(self.embed.classes) != self.classes:
@@ -107,7 +110,7 @@ class EmbedKwsFusion:
 
     def kws_probabilities(self, samples: np.ndarray) -> np.ndarray:
         """(n_nets, classes): each fold net's softmax of the utterance centred in one second."""
-        return self._nets.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
+        return fold_net_probabilities(self._nets, samples)
 
     def decide(self, samples: np.ndarray) -> tuple[str, float]:
         """The best word and P(it is right), before the threshold."""

@@ -123,7 +123,7 @@ class WhisperFusion:
                  whisper_dir: str | os.PathLike | None = None):
         from brave_sim.voice._onnx import cpu_session
         from brave_sim.voice.embed import EMBED_DIR, EmbedSpotter
-        from brave_sim.voice.fusion import FusionModel, LogisticModel
+        from brave_sim.voice.fusion import FusionModel
         from brave_sim.voice.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
         from brave_sim.hashing import file_sha256
         from brave_sim.voice.whisper_scores import WhisperScorer
@@ -148,9 +148,7 @@ class WhisperFusion:
                 raise BraveError(f"the {what} ({path}) is not the one fusion-whisper was trained beside "
                                  "(hash differs or file missing); restore it or retrain fusion-whisper.")
         self.classes: list[str] = list(self.meta["classes"])
-        c = self.meta["classifier"]
-        self.model = FusionModel(LogisticModel.from_dict(c["ranker"]), LogisticModel.from_dict(c["verifier"]),
-                                 c["threshold"], names)
+        self.model = FusionModel.from_dict(self.meta["classifier"], names)
         self.threshold = self.model.threshold if threshold is None else float(threshold)
         self.embed = EmbedSpotter(EMBED_DIR)
         if list(self.embed.classes) != self.classes:
@@ -167,11 +165,10 @@ class WhisperFusion:
 
     def candidates(self, samples: np.ndarray) -> tuple[list[str], np.ndarray]:
         """(words, (n_words, features)): every source's evidence for each command word."""
-        from brave_sim.voice.features import fit_to_clip, log_mel
-        from brave_sim.voice.fusion_embed import candidate_features
+        from brave_sim.voice.fusion_embed import candidate_features, fold_net_probabilities
 
-        kws = self._nets.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
-        words, f = candidate_features(self.embed.probabilities(samples), kws, self.classes)
+        words, f = candidate_features(self.embed.probabilities(samples),
+                                      fold_net_probabilities(self._nets, samples), self.classes)
         ev = self.whisper.score(samples)
         return words, np.column_stack([f, all_candidate_features(ev, words, len(samples))])[:, self._columns]
 

@@ -105,16 +105,18 @@ def cmd_calibrate(args) -> int:
 
     settings = _settings(args)
     raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
-                             rest_s=args.rest_s, subject=args.subject)
+                             rest_s=args.rest_s, subject=args.subject,
+                             cohort_seed=args.cohort_seed)
     train_bundle([raw], {"left": "left", "right": "right", "idle": "idle"}, args.out, settings,
                  metadata={"data": {"kind": "calibration session", "source": args.source,
-                                    "trials_per_class": args.trials}})
+                                    "trials_per_class": args.trials, "subject": args.subject,
+                                    "cohort_seed": args.cohort_seed, "seed": args.seed}})
     return 0
 
 
 def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float = 4.0,
                        rest_s: float = 2.0, subject: int = 0, classes=("left", "right", "idle"),
-                       log=print):
+                       log=print, cohort_seed: int | None = None):
     """Run a cue-based session on the source `spec`; return it as an annotated MNE Raw (volts).
 
     An intent-driven source (synthetic) is told each cue and runs on simulated time; any other
@@ -131,7 +133,16 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
         raise BraveError("--trials must be at least 2 per class.")
     simulated = spec.strip().lower().startswith("synthetic")
     clock = SimClock() if simulated else WallClock()
-    source = make_source(spec, clock, seed=seed, subject=subject)
+    options = {}
+    if simulated and cohort_seed is not None:
+        from brave_sim.eeg.synthetic import make_cohort
+
+        if subject < 0:
+            raise BraveError(f"--subject must be 0 or more, not {subject}.")
+        options["params"] = make_cohort(subject + 1, cohort_seed)[subject]
+    elif cohort_seed is not None:
+        raise BraveError("--cohort-seed applies to the synthetic source only.")
+    source = make_source(spec, clock, seed=seed, subject=subject, **options)
     try:
         sfreq = float(source.info.sfreq)
         _, trials = calibration_schedule(n_trials, classes, seed, sfreq, trial_s, rest_s)
@@ -195,5 +206,8 @@ def register(subparsers) -> None:
     c.add_argument("--trial-s", type=float, default=4.0, help="seconds of imagery per cue")
     c.add_argument("--rest-s", type=float, default=2.0, help="seconds of rest after each cue")
     c.add_argument("--subject", type=int, default=0, help="synthetic subject of the cohort")
+    c.add_argument("--cohort-seed", type=int, default=None,
+                   help="synthetic cohort the subject belongs to (default: --seed), e.g. 7 for "
+                        "the study's cohort; --seed then seeds only the session")
     _add_training_options(c)
     c.set_defaults(func=cmd_calibrate)

@@ -1,0 +1,86 @@
+"""An operating point for each replay bundle, chosen without the replayed run.
+
+The replay study's bundles (make_replay_bundles.py: trained on EEGMMIDB imagery runs R04 + R08,
+R12 replayed in the loop) run at the bundle's default threshold. Here each gets a threshold
+chosen by leave-one-run-out on its training runs only: a bundle trained on R04 is streamed over
+R08 and one trained on R08 over R04 (15 Hz, as in the loop; brave_sim.decode.operating_point),
+the two trade-offs are pooled, and the lowest threshold whose false movements at rest stay
+within `--rest-false` is written into a copy of the R04 + R08 bundle (OUT/<subject>, its
+manifest's "online"). R12 is never looked at.
+
+    python docs/results/study/make_replay_operating_points.py --bundles runs/study_bundles \
+        --out runs/study_bundles_op --rest-false 0.05
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+EVENTS = {"T1": "left", "T2": "right", "T0": "idle"}
+
+
+def main(argv=None) -> int:
+    import torch
+
+    from brave_sim.decode.datasets import read_recording
+    from brave_sim.decode.online import OnlineDecoder
+    from brave_sim.decode.operating_point import pick_threshold, pooled, stream_session, tradeoff
+    from brave_sim.decode.train import TrainSettings, train_bundle
+    from brave_sim.paths import shared_data_dir
+
+    torch.set_num_threads(1)
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--subjects", default="S002,S003,S004,S005,S006")
+    p.add_argument("--bundles", type=Path, default=Path("runs/study_bundles"))
+    p.add_argument("--out", type=Path, default=Path("runs/study_bundles_op"))
+    p.add_argument("--rest-false", type=float, default=0.05)
+    p.add_argument("--epochs", type=int, default=15, help="as make_replay_bundles.py")
+    args = p.parse_args(argv)
+    root = shared_data_dir() / "eeg" / "eegmmidb16"
+    args.out.mkdir(parents=True, exist_ok=True)
+    report_file = args.out / "operating_points.json"
+    report = json.loads(report_file.read_text()) if report_file.exists() else {}
+    for subject in [s.strip() for s in args.subjects.split(",") if s.strip()]:
+        if not (args.bundles / subject / "manifest.json").is_file():
+            raise SystemExit(f"no bundle {args.bundles / subject}: run make_replay_bundles.py first.")
+        runs = {r: read_recording(root / subject / f"{subject}R{r}.edf") for r in ("04", "08")}
+        folds = report.get(subject, {}).get("folds")
+        if folds is None:
+            folds = {}
+            with tempfile.TemporaryDirectory() as tmp:
+                for train_run, other in (("04", "08"), ("08", "04")):
+                    path = Path(tmp) / train_run
+                    train_bundle([runs[train_run]], EVENTS, path,
+                                 TrainSettings(ensemble={"epochs": args.epochs}),
+                                 subjects=[subject], log=lambda *a: None)
+                    folds[f"R{train_run}->R{other}"] = tradeoff(stream_session(
+                        OnlineDecoder.from_bundle(path), runs[other], event_map=EVENTS))
+        rows = pooled(list(folds.values()))
+        pick = pick_threshold(rows, args.rest_false)
+        target = args.out / subject
+        if target.exists():
+            shutil.rmtree(target)
+        shutil.copytree(args.bundles / subject, target)
+        manifest_path = target / "manifest.json"
+        manifest = json.loads(manifest_path.read_text())
+        manifest["online"] = {"threshold": pick["threshold"], "hysteresis": pick["hysteresis"]}
+        manifest["operating_point"] = {"rest_false_budget": args.rest_false,
+                                       "chosen_on": "leave-one-run-out over R04 / R08",
+                                       "picked": pick, "tradeoff": rows}
+        manifest_path.write_text(json.dumps(manifest, indent=2))
+        report[subject] = {"folds": folds, "pooled": rows, "picked": pick,
+                           "rest_false_budget": args.rest_false}
+        report_file.write_text(json.dumps(report, indent=2, sort_keys=True))
+        print(f"{subject}: threshold {pick['threshold']} (pooled rest moves "
+              f"{pick['rest_false_movement']}, imagery followed {pick['imagery_recall']}; "
+              f"within budget: {pick['within_budget']})", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -767,9 +767,10 @@ def hitl_accuracy(outcomes: list, intents: list, ka: float, kh: float) -> dict:
     Per decision the user wanted the nudge direction when a nudge was applied, else its intent;
     what was executed is sign(K_a*a + K_h*H) with cancelled (rejected or vetoed) steps at a = 0.
     `accuracy_with_hitl`: executed == wanted over every decision; `executed_accuracy`: the
-    decoded label == the intent over the decisions that were not cancelled."""
+    decoded label == the intent over the decisions that were not cancelled. With K_a = 0 no
+    decoded action is executed, so there is nothing a correction could change: None."""
     n = min(len(outcomes), len(intents))
-    if n == 0:
+    if n == 0 or ka == 0:
         return {"accuracy_with_hitl": None, "executed_accuracy": None, "cancelled_decisions": 0}
     with_hitl = kept = kept_right = cancelled = 0
     for (t, label, action, h, was_cancelled), intent in zip(outcomes[:n], intents[:n]):

@@ -133,6 +133,10 @@ class UserSettings:
     #: once the word could have been heard: a position seen while the step is still on its way
     #: is not where it stops
     nudge_after_landing: bool = False
+    #: with fine_by_imagery: after this many bursts of imagery on one target that did not bring
+    #: the joint half a tolerance closer, the user travels to that target by voice nudges (it
+    #: learned in calibration how seldom its imagery moves the arm); 0: imagery every time
+    imagery_tries: int = 0
     extra: dict = field(default_factory=dict)
 
 
@@ -175,6 +179,10 @@ class SimulatedUser:
         #: accept_after_landing / nudge_after_landing: when the last nudge said can be seen landed
         self._nudge_seen_landed = -np.inf
         self._obs: Observation | None = None
+        #: imagery_tries: the burst under way (target key, |error| when it began) and, per
+        #: target, the bursts that did not bring the joint closer
+        self._burst: tuple[str, float] | None = None
+        self._failed_bursts: dict[str, int] = {}
 
     @property
     def phase(self) -> str:
@@ -389,14 +397,17 @@ class SimulatedUser:
             # short only when the joint is seen past the target
             if t < self._pulse_until and moving * error > 0:
                 return self._maybe_reject(t)
+            self._end_burst(key, error)
             self.intent = "idle"
             self._settle_until = max(self._settle_until, t + self.s.reaction_delay_s
                                      + self.s.decoder_lag_s)
         elif t < self._settle_until:
             self.intent = "idle"  # let the last movement or word land before judging it
-        elif abs(error) > self.s.nudge_zone_rad or self.s.fine_by_imagery:
+        elif ((abs(error) > self.s.nudge_zone_rad or self.s.fine_by_imagery)
+              and not self._imagery_given_up(key)):
             # plan a movement that covers most of the error at the speed K_a gives
             self.intent = direction
+            self._burst = (key, abs(error))
             duration = (abs(error) - 0.5 * self.s.tolerance_rad) / max(self.s.drive_speed_rad_s, 1e-6)
             duration = max(0.0, duration - self.s.anticipate_s)
             # a decoder that needs a whole window of imagery sees nothing in a shorter burst
@@ -405,6 +416,20 @@ class SimulatedUser:
             self.intent = "idle"
             self._say(self._nudge_word(error), t)
         return self._maybe_reject(t)
+
+    def _end_burst(self, key: str, error: float) -> None:
+        """A burst of imagery ends: count it failed when the joint came less than half a
+        tolerance closer to the target it was for."""
+        if self._burst is not None and self._burst[0] == key \
+                and abs(error) > self._burst[1] - 0.5 * self.s.tolerance_rad:
+            self._failed_bursts[key] = self._failed_bursts.get(key, 0) + 1
+            if self._failed_bursts[key] == self.s.imagery_tries:
+                self.events.append({"event": "user_imagery_given_up", "t": self._obs.t,
+                                    "target": key})
+        self._burst = None
+
+    def _imagery_given_up(self, key: str) -> bool:
+        return 0 < self.s.imagery_tries <= self._failed_bursts.get(key, 0)
 
     def _nudge_wait_until(self) -> float:
         """Until when a fine nudge waits: the last word's expected effect, and with

@@ -135,6 +135,14 @@ def summarize(rows: list[dict], limit_s: float | None = None, extra: dict | None
         "hitl_accuracy_gain_all_gains_ci": overall["ci"],
         "cells": cells,
     }
+    decoder_cells = [c for c in cells if c["ka"] > 0]
+    if best["ka"] == 0 and decoder_cells:
+        # K_a = 0 moves nothing by the decoder, so it has no HITL gain: the best cell where the
+        # decoder does move the arm, with its gain, beside it
+        top = best_cell(decoder_cells)
+        summary["best_with_decoder"] = {k: top[k] for k in (
+            "ka", "kh", "success_rate", "ci_low", "ci_high", "median_time_s", "episodes",
+            "hitl_gain_points", "hitl_gain_ci_low", "hitl_gain_ci_high")}
     if extra:
         summary.update(extra)
     return summary

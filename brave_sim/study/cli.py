@@ -157,11 +157,18 @@ def run_sweep_command(args) -> int:
     data["episodes_per_min"] = round(60.0 * len(specs) / wall, 2) if wall > 0 else None
     summary_path.write_text(json.dumps(data, indent=2, sort_keys=True))
     best = summary["best"]
+    gain = ("no HITL gain at K_a = 0 (the decoder moves nothing)" if best["ka"] == 0
+            else f"HITL accuracy gain {summary['hitl_accuracy_gain']:+.1f} points")
     console.print(
         f"best K_a={best['ka']:g} K_h={best['kh']:g}: success {best['success_rate']:.0%} "
         f"[{best['ci_low']:.0%}, {best['ci_high']:.0%}] over {best['episodes']} episodes, "
-        f"median time {best['median_time_s']:.1f} s; HITL accuracy gain "
-        f"{summary['hitl_accuracy_gain']:+.1f} points; {len(specs)} episodes in {wall:.0f} s")
+        f"median time {best['median_time_s']:.1f} s; {gain}; {len(specs)} episodes in {wall:.0f} s")
+    top = summary.get("best_with_decoder")
+    if top:
+        console.print(
+            f"best with the decoder moving the arm: K_a={top['ka']:g} K_h={top['kh']:g}: success "
+            f"{top['success_rate']:.0%} [{top['ci_low']:.0%}, {top['ci_high']:.0%}], HITL accuracy "
+            f"gain {top['hitl_gain_points']:+.1f} points")
     if failures:
         console.print(f"[yellow]{len(failures)} episodes failed, e.g.: {failures[0]['error']}[/yellow]")
     return 1 if len(failures) == len(specs) else 0

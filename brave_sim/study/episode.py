@@ -75,21 +75,27 @@ def measure_episode(summary: dict, events: list[dict], ka: float, kh: float,
         raw = cumulative_accuracy(outcomes.correct_without_hitl)
         hitl = cumulative_accuracy(outcomes.correct_with_hitl)
         row["accuracy_without_hitl"] = float(raw[-1])
-        row["accuracy_with_hitl"] = float(hitl[-1])
-        row["hitl_gain_points"] = 100.0 * (float(hitl[-1]) - float(raw[-1]))
         row["cancelled_steps"] = int(outcomes.cancelled.sum())
+        if ka == 0:
+            # the decoder's actions are multiplied by zero: the arm does only what the voice
+            # says, so "with HITL" would count K_a = 0, not corrections (no gain is defined)
+            row.update(accuracy_with_hitl=math.nan, hitl_gain_points=math.nan)
+        else:
+            row["accuracy_with_hitl"] = float(hitl[-1])
+            row["hitl_gain_points"] = 100.0 * (float(hitl[-1]) - float(raw[-1]))
         itr = information_transfer_rate(outcomes.t, outcomes.decoded, outcomes.intent,
                                         window_s=itr_window_s, n_classes=3)
         row["itr_bits_per_min"] = itr["bits_per_min"]
         row["itr_decisions"] = itr["n_independent"]
         row["itr_accuracy"] = itr["accuracy"]
         keep = np.unique(np.linspace(0, n - 1, min(n, curve_points)).round().astype(int))
-        # running counts (not ratios), so episodes can be chained into a session exactly
-        row["_curves"] = {"t": outcomes.t[keep].round(4).tolist(),
-                          "n": (keep + 1).tolist(),
-                          "correct_without_hitl": np.cumsum(outcomes.correct_without_hitl)[keep].tolist(),
-                          "correct_with_hitl": np.cumsum(outcomes.correct_with_hitl)[keep].tolist(),
-                          "duration_s": float(summary.get("sim_time_s") or outcomes.t[-1])}
+        if ka != 0:  # running counts (not ratios), so episodes chain into a session exactly
+            row["_curves"] = {"t": outcomes.t[keep].round(4).tolist(),
+                              "n": (keep + 1).tolist(),
+                              "correct_without_hitl":
+                                  np.cumsum(outcomes.correct_without_hitl)[keep].tolist(),
+                              "correct_with_hitl": np.cumsum(outcomes.correct_with_hitl)[keep].tolist(),
+                              "duration_s": float(summary.get("sim_time_s") or outcomes.t[-1])}
     else:
         row.update(accuracy_without_hitl=math.nan, accuracy_with_hitl=math.nan,
                    hitl_gain_points=math.nan, cancelled_steps=0, itr_bits_per_min=math.nan,

@@ -86,14 +86,18 @@ def write_outputs(rows: list[dict], out_dir: Path, limit_s: float | None = None,
                   f"median time to grasp, every grasp before the timeout{tag}", "seconds",
                   fmt="{:.1f}", cmap="magma_r", best=best)
 
-    curve_rows = [r for r in rows if float(r["ka"]) == best["ka"] and float(r["kh"]) == best["kh"]]
+    # the HITL curves of the best cell, or of the best cell where the decoder moves the arm
+    # when that is K_a = 0 (no decoded action executed: nothing to correct)
+    shown = summary.get("best_with_decoder", best)
+    curve_rows = [r for r in rows if float(r["ka"]) == shown["ka"] and float(r["kh"]) == shown["kh"]]
     sessions = session_curves(curve_rows)
     if sessions:
         n_ep = sum(s["episodes"] for s in sessions.values())
         plots.accuracy_curves(sessions, out_dir / "hitl_accuracy.png",
-                              f"K_a={best['ka']:g}, K_h={best['kh']:g}: {len(sessions)} subject session(s), "
+                              f"K_a={shown['ka']:g}, K_h={shown['kh']:g}: {len(sessions)} subject session(s), "
                               f"{n_ep} episodes{tag}")
         summary["hitl_accuracy_plot"] = "hitl_accuracy.png"
+        summary["hitl_accuracy_plot_cell"] = {"ka": shown["ka"], "kh": shown["kh"]}
     with open(out_dir / "curves.json", "w") as f:
         json.dump([{k: r[k] for k in SPEC_COLUMNS} | r["_curves"] for r in rows if r.get("_curves")], f)
     with open(out_dir / "summary.json", "w") as f:

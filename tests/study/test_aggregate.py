@@ -93,3 +93,21 @@ def test_outcomes_name_how_episodes_ended():
             {"success": 0, "reason": "dropped: the object slipped"}, {"error": "boom"}]
     assert outcome_counts(rows, limit_s=30.0) == {"success": 1, "slow": 1, "timeout in lift": 1,
                                                   "dropped": 1, "error": 1}
+
+
+def test_voice_alone_best_names_the_best_decoder_cell_beside_it(tmp_path):
+    """When K_a = 0 wins, summary.json also names the best cell where the decoder moves the
+    arm, with its HITL gain, and the HITL plot is drawn for that cell."""
+    rows = fake_rows(np.random.default_rng(1))
+    for i, seed in enumerate(range(6)):  # a voice-alone cell that always grasps fast
+        rows.append({"index": 100 + i, "ka": 0.0, "kh": 0.05, "seed": seed, "subject": 1,
+                     "success": 1, "time_to_grasp_s": 5.0, "online_accuracy": 0.7,
+                     "itr_bits_per_min": 5.0, "error": ""})
+    summary = write_outputs(rows, tmp_path, limit_s=30.0)
+    assert summary["best"]["ka"] == 0.0 and math.isnan(summary["hitl_accuracy_gain"])
+    top = summary["best_with_decoder"]
+    assert top["ka"] > 0 and top["hitl_gain_points"] == pytest.approx(5.0)
+    assert summary["hitl_accuracy_plot_cell"] == {"ka": top["ka"], "kh": top["kh"]}
+    assert (tmp_path / "hitl_accuracy.png").is_file()
+    plain = summarize(fake_rows(np.random.default_rng(1)), 30.0)
+    assert "best_with_decoder" not in plain

@@ -74,3 +74,18 @@ def test_stop_freezes_and_mode_switch_clears_pending_state():
     assert out.executed.tolist() == [0, 1]
     assert out.wanted.tolist() == [0, 1]
     assert isinstance(out.t, np.ndarray) and len(out) == 2
+
+
+def test_no_hitl_gain_is_claimed_when_ka_is_zero():
+    """With K_a = 0 the arm ignores the decoder: "with HITL" would count the zero gain, not a
+    correction, so the episode reports no gain (and no curve for the session plot)."""
+    from brave_sim.study.episode import measure_episode
+
+    events = [dec(0.1 * i, "right", "idle") for i in range(6)] + [dec(0.6, "idle", "idle")]
+    summary = {"success": False, "sim_time_s": 0.7}
+    moving = measure_episode(summary, events, ka=0.02, kh=0.1)
+    still = measure_episode(summary, events, ka=0.0, kh=0.1)
+    assert moving["accuracy_without_hitl"] == still["accuracy_without_hitl"] == pytest.approx(1 / 7)
+    assert moving["hitl_gain_points"] == pytest.approx(0.0) and "_curves" in moving
+    assert np.isnan(still["hitl_gain_points"]) and np.isnan(still["accuracy_with_hitl"])
+    assert "_curves" not in still

@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=Path("runs/calibrated_bundles"))
     p.add_argument("--trials", type=int, default=20, help="calibration cues per class")
     p.add_argument("--epochs", type=int, default=30)
-    p.add_argument("--rest-false", type=float, default=0.02,
+    p.add_argument("--rest-false", type=float, default=0.05,
                    help="budget of decisions at rest that move the arm, for the operating point")
     p.add_argument("--only-threshold", action="store_true")
     args = p.parse_args(argv)

@@ -1,12 +1,16 @@
 """An operating point for each replay bundle, chosen without the replayed run.
 
 The replay study's bundles (make_replay_bundles.py: trained on EEGMMIDB imagery runs R04 + R08,
-R12 replayed in the loop) run at the bundle's default threshold. Here each gets a threshold
-chosen by leave-one-run-out on its training runs only: a bundle trained on R04 is streamed over
-R08 and one trained on R08 over R04 (15 Hz, as in the loop; brave_sim.decode.operating_point),
-the two trade-offs are pooled, and the lowest threshold whose false movements at rest stay
-within `--rest-false` is written into a copy of the R04 + R08 bundle (OUT/<subject>, its
-manifest's "online"). R12 is never looked at.
+R12 replayed in the loop) run at the bundle's default threshold. Here each subject gets a
+decoder whose threshold was chosen on a run it was not trained on (R12 is never looked at):
+
+- `--deploy fold` (default): a bundle trained on R04 alone, streamed over R08 (15 Hz, as in the
+  loop; brave_sim.decode.operating_point); the lowest threshold whose false movements at rest
+  stay within `--rest-false` goes into its manifest ("online"), and that bundle is deployed.
+- `--deploy both`: the trade-offs of R04 -> R08 and R08 -> R04 pooled, the threshold written into
+  a copy of the R04 + R08 bundle. Measured in round 5 and not used: single-run models are less
+  confident than the two-run one, so the threshold came out too low for it (4-5 "no"s per
+  episode in the loop, as without an operating point).
 
     python docs/results/study/make_replay_operating_points.py --bundles runs/study_bundles \
         --out runs/study_bundles_op --rest-false 0.05
@@ -17,7 +21,6 @@ import argparse
 import json
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -40,6 +43,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=Path("runs/study_bundles_op"))
     p.add_argument("--rest-false", type=float, default=0.05)
     p.add_argument("--epochs", type=int, default=15, help="as make_replay_bundles.py")
+    p.add_argument("--deploy", choices=("fold", "both"), default="fold")
     args = p.parse_args(argv)
     root = shared_data_dir() / "eeg" / "eegmmidb16"
     args.out.mkdir(parents=True, exist_ok=True)
@@ -49,31 +53,36 @@ def main(argv=None) -> int:
         if not (args.bundles / subject / "manifest.json").is_file():
             raise SystemExit(f"no bundle {args.bundles / subject}: run make_replay_bundles.py first.")
         runs = {r: read_recording(root / subject / f"{subject}R{r}.edf") for r in ("04", "08")}
-        folds = report.get(subject, {}).get("folds")
-        if folds is None:
-            folds = {}
-            with tempfile.TemporaryDirectory() as tmp:
-                for train_run, other in (("04", "08"), ("08", "04")):
-                    path = Path(tmp) / train_run
-                    train_bundle([runs[train_run]], EVENTS, path,
-                                 TrainSettings(ensemble={"epochs": args.epochs}),
-                                 subjects=[subject], log=lambda *a: None)
-                    folds[f"R{train_run}->R{other}"] = tradeoff(stream_session(
-                        OnlineDecoder.from_bundle(path), runs[other], event_map=EVENTS))
+        folds_dir = args.out / "folds"
+        folds = {}
+        for train_run, other in (("04", "08"), ("08", "04")) if args.deploy == "both" else (("04", "08"),):
+            path = folds_dir / f"{subject}_R{train_run}"
+            if not (path / "manifest.json").is_file():
+                train_bundle([runs[train_run]], EVENTS, path,
+                             TrainSettings(ensemble={"epochs": args.epochs}), subjects=[subject],
+                             metadata={"data": {"kind": "EEGMMIDB imagery (real EEG)",
+                                                "subject": subject,
+                                                "train_runs": [f"R{train_run}"]}},
+                             log=lambda *a: None)
+            folds[f"R{train_run}->R{other}"] = tradeoff(stream_session(
+                OnlineDecoder.from_bundle(path), runs[other], event_map=EVENTS))
         rows = pooled(list(folds.values()))
         pick = pick_threshold(rows, args.rest_false)
         target = args.out / subject
         if target.exists():
             shutil.rmtree(target)
-        shutil.copytree(args.bundles / subject, target)
+        shutil.copytree(args.bundles / subject if args.deploy == "both" else folds_dir / f"{subject}_R04",
+                        target)
         manifest_path = target / "manifest.json"
         manifest = json.loads(manifest_path.read_text())
         manifest["online"] = {"threshold": pick["threshold"], "hysteresis": pick["hysteresis"]}
         manifest["operating_point"] = {"rest_false_budget": args.rest_false,
-                                       "chosen_on": "leave-one-run-out over R04 / R08",
+                                       "chosen_on": ("leave-one-run-out over R04 / R08"
+                                                     if args.deploy == "both" else
+                                                     "R08 (the bundle is trained on R04 only)"),
                                        "picked": pick, "tradeoff": rows}
         manifest_path.write_text(json.dumps(manifest, indent=2))
-        report[subject] = {"folds": folds, "pooled": rows, "picked": pick,
+        report[subject] = {"folds": folds, "pooled": rows, "picked": pick, "deploy": args.deploy,
                            "rest_false_budget": args.rest_false}
         report_file.write_text(json.dumps(report, indent=2, sort_keys=True))
         print(f"{subject}: threshold {pick['threshold']} (pooled rest moves "

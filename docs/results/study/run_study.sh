@@ -43,6 +43,11 @@ fi
 run() {  # name, scenario, extra args...
   local name=$1$SUFFIX scenario=$2; shift 2
   nice -n 10 $BRAVE sweep "$scenario" --out "$OUT/$name" --keep-episodes --workers "$WORKERS" "$@" "${VOICE[@]}"
+  collect "$name"
+}
+
+collect() {  # name: a finished sweep in $OUT/name -> docs/results/study/name
+  local name=$1
   mkdir -p "docs/results/study/$name"
   [[ -n $VOICE_EVAL ]] && cp "$snapshot" "docs/results/study/$name/voice_eval_used.json"
   # the loop's own count of the HITL gain (whole-action cancellation), per gain pair
@@ -119,4 +124,51 @@ fi
 if [[ $which == all || $which == replay_best ]]; then
   # the best decoder cells of the replay grid again, 4 fresh seeds per subject
   run replay_best scenarios/sweep_replay.toml --ka "$REP_BEST_KA" --kh "$REP_BEST_KH" --seeds 4 --base-seed "$BEST_SEED"
+fi
+
+# ---- round 5: the decoder at a calibrated operating point (docs/study.md, round 5) ----
+# REST_FALSE: the budget of decisions at rest that may move the arm (0.02 / 0.05 / 0.10 measured)
+REST_FALSE=${REST_FALSE:-0.05}
+if [[ $which == synthetic_calibrated || $which == synthetic_calibrated_confirm ]]; then
+  # each subject's own bundle (6 min calibration session) at the threshold a third session gave
+  if [ -f runs/calibrated_bundles/s9/manifest.json ]; then
+    .venv/bin/python docs/results/study/make_calibrated_bundles.py --subjects 0-9 \
+        --out runs/calibrated_bundles --only-threshold --rest-false "$REST_FALSE"
+  else
+    .venv/bin/python docs/results/study/make_calibrated_bundles.py --subjects 0-9 \
+        --out runs/calibrated_bundles --rest-false "$REST_FALSE"
+  fi
+fi
+if [[ $which == synthetic_calibrated ]]; then
+  run "synthetic_calibrated_fa$REST_FALSE" scenarios/sweep_synthetic_calibrated.toml \
+      --ka 0.01,0.02 --kh 0.12,0.2 --seeds 2
+  cp runs/calibrated_bundles/offline_scores.json "docs/results/study/synthetic_calibrated_fa$REST_FALSE$SUFFIX/"
+  # models/default on the same seeds and cells, K_a = 0 beside them
+  run synthetic_r5_grid scenarios/sweep_synthetic.toml --ka 0,0.01,0.02 --kh 0.12,0.2 --seeds 2
+fi
+if [[ $which == synthetic_calibrated_confirm ]]; then
+  # the pick on 5 fresh seeds per subject (600-604, never used before), models/default beside it
+  run "synthetic_calibrated_confirm_fa$REST_FALSE" scenarios/sweep_synthetic_calibrated.toml \
+      --ka 0.01 --kh 0.12,0.2 --seeds 5 --base-seed "${R5_SEED:-600}"
+  run synthetic_r5_confirm scenarios/sweep_synthetic.toml --ka 0,0.01 --kh 0.12,0.2 --seeds 5 \
+      --base-seed "${R5_SEED:-600}"
+fi
+if [[ $which == replay_op || $which == replay_op_confirm ]]; then
+  [ -d runs/study_bundles/S006 ] || .venv/bin/python docs/results/study/make_replay_bundles.py \
+      --subjects S002,S003,S004,S005,S006 --out runs/study_bundles
+  .venv/bin/python docs/results/study/make_replay_operating_points.py --bundles runs/study_bundles \
+      --out runs/study_bundles_op --rest-false "$REST_FALSE"
+fi
+if [[ $which == replay_op ]]; then
+  run "replay_op_fa$REST_FALSE" scenarios/sweep_replay_operating_point.toml --ka 0.01,0.02 \
+      --kh 0.12,0.2 --seeds 4
+  cp runs/study_bundles_op/operating_points.json "docs/results/study/replay_op_fa$REST_FALSE$SUFFIX/"
+  run replay_r5_grid scenarios/sweep_replay.toml --ka 0,0.01,0.02 --kh 0.12,0.2 --seeds 4
+fi
+if [[ $which == replay_op_confirm ]]; then
+  # 10 fresh seeds per subject (600-609)
+  run "replay_op_confirm_fa$REST_FALSE" scenarios/sweep_replay_operating_point.toml \
+      --ka "${REP_OP_KA:-0.01}" --kh "${REP_OP_KH:-0.2}" --seeds 10 --base-seed "${R5_SEED:-600}"
+  run replay_r5_confirm scenarios/sweep_replay.toml --ka "0,${REP_OP_KA:-0.01}" --kh "${REP_OP_KH:-0.2}" \
+      --seeds 10 --base-seed "${R5_SEED:-600}"
 fi

@@ -4,6 +4,8 @@ The loop counts, per decision, whether what the arm finally did matches what the
 (`accuracy_with_hitl`: rejected actions cancelled as a whole, vetoes, nudges; see
 brave_sim.loop.hitl_accuracy) and whether the decoded label matched the intent
 (`online_accuracy`). Pooled over decisions, per gain pair, with a bootstrap 95% CI over episodes.
+Cells with K_a = 0 are left out: the arm executes no decoded action there, so "with HITL" would
+count the zero gain, not a correction.
 
     .venv/bin/python docs/results/study/online_gap/hitl_gain.py runs/study/synthetic/episodes
 """
@@ -20,8 +22,8 @@ def main():
     cells = defaultdict(list)
     for summary_path in sorted(root.rglob("summary.json")):
         s = json.loads(summary_path.read_text())
-        if not s.get("decisions") or s.get("accuracy_with_hitl") is None:
-            continue
+        if not s.get("decisions") or s.get("accuracy_with_hitl") is None or not s.get("ka"):
+            continue  # K_a = 0: no decoded action is executed, no gain (older logs counted one)
         cells[(s["ka"], s["kh"])].append((s["decisions"], s["online_accuracy"], s["accuracy_with_hitl"],
                                           s.get("executed_accuracy"), s["rejections"],
                                           s.get("cancelled_decisions", 0)))

@@ -78,6 +78,14 @@ def test_a_calibrated_subject_streams_like_the_loop(tmp_path):
     assert abs(len(streamed.cue) - n_expected) <= 1
     assert set(streamed.cue) == {"idle", "left", "right"}
     assert np.allclose(streamed.probabilities.sum(axis=1), 1.0, atol=1e-5)
+    # the operating point written into the manifest is what the loop's decoder then uses
+    import json
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["online"] = {"threshold": 0.8, "hysteresis": 0.05}
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    placed = OnlineDecoder.from_bundle(out)
+    assert (placed.threshold, placed.hysteresis) == (0.8, 0.05)
+    assert OnlineDecoder.from_bundle(out, threshold=0.45).threshold == 0.45  # a scenario's own wins
     # a cohort member is not the seed's own subject: the cohort changes the session
     other = record_calibration("synthetic", 2, seed=2003, subject=3, log=lambda *a: None)
     assert not np.allclose(other.get_data(), session.get_data())

@@ -104,6 +104,9 @@ def cmd_calibrate(args) -> int:
     from brave_sim.decode.train import train_bundle
 
     settings = _settings(args)
+    if args.rest_false is not None and (not 0 <= args.rest_false < 1 or args.operating_trials < 2):
+        raise BraveError("--rest-false is a share of the rest decisions, in [0, 1), and "
+                         "--operating-trials at least 2 per class.")
     raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
                              rest_s=args.rest_s, subject=args.subject,
                              cohort_seed=args.cohort_seed)
@@ -111,7 +114,32 @@ def cmd_calibrate(args) -> int:
                  metadata={"data": {"kind": "calibration session", "source": args.source,
                                     "trials_per_class": args.trials, "subject": args.subject,
                                     "cohort_seed": args.cohort_seed, "seed": args.seed}})
+    if args.rest_false is not None:
+        set_operating_point(args, Path(args.out))
     return 0
+
+
+def set_operating_point(args, bundle: Path, log=print) -> dict:
+    """A second cue-based session, not trained on, streamed through the new bundle as the loop
+    does; the lowest threshold whose false movements at rest stay within --rest-false goes into
+    the bundle's manifest (brave_sim.decode.operating_point)."""
+    from brave_sim.decode.online import OnlineDecoder
+    from brave_sim.decode.operating_point import stream_session, tradeoff, write_operating_point
+
+    log(f"operating point: a second session of {args.operating_trials} cues per class")
+    session = record_calibration(args.source, args.operating_trials, seed=args.seed + 1,
+                                 trial_s=args.trial_s, rest_s=args.rest_s, subject=args.subject,
+                                 cohort_seed=(args.cohort_seed if args.cohort_seed is not None
+                                              else args.seed)
+                                 if args.source.strip().lower().startswith("synthetic") else None,
+                                 log=log)
+    rows = tradeoff(stream_session(OnlineDecoder.from_bundle(bundle), session))
+    pick = write_operating_point(bundle, rows, args.rest_false, source=args.source,
+                                 trials_per_class=args.operating_trials, session_seed=args.seed + 1)
+    log(f"operating point: threshold {pick['threshold']} (rest decisions that move "
+        f"{pick['rest_false_movement']:.1%}, imagery decisions followed {pick['imagery_recall']:.1%}"
+        f"{'' if pick['within_budget'] else '; no threshold was within the budget: the strictest'})")
+    return pick
 
 
 def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float = 4.0,
@@ -206,6 +234,12 @@ def register(subparsers) -> None:
     c.add_argument("--trial-s", type=float, default=4.0, help="seconds of imagery per cue")
     c.add_argument("--rest-s", type=float, default=2.0, help="seconds of rest after each cue")
     c.add_argument("--subject", type=int, default=0, help="synthetic subject of the cohort")
+    c.add_argument("--rest-false", type=float, default=None,
+                   help="after training, set the decoder's operating point on a second session: "
+                        "the lowest threshold whose decisions at rest move the arm at most this "
+                        "share of the time (e.g. 0.05; docs/study.md round 5)")
+    c.add_argument("--operating-trials", type=int, default=10,
+                   help="with --rest-false: cues per class of that second session")
     c.add_argument("--cohort-seed", type=int, default=None,
                    help="synthetic cohort the subject belongs to (default: --seed), e.g. 7 for "
                         "the study's cohort; --seed then seeds only the session")

@@ -140,3 +140,20 @@ def pooled(tradeoffs: list[list[dict]]) -> list[dict]:
                     "imagery_wrong_way": share("imagery_wrong_way", "n_imagery", n_imagery),
                     "n_rest": n_rest, "n_imagery": n_imagery})
     return out
+
+
+def write_operating_point(bundle, rows: list[dict], max_rest_false: float, **about) -> dict:
+    """Pick the threshold from `rows` and write it into the bundle's manifest: `online`
+    (threshold, hysteresis: what `OnlineDecoder.from_bundle` uses unless told otherwise) and
+    `operating_point` (the budget, the pick, the whole trade-off and `about`). Returns the pick."""
+    import json
+    from pathlib import Path
+
+    pick = pick_threshold(rows, max_rest_false)
+    path = Path(bundle) / "manifest.json"
+    manifest = json.loads(path.read_text())
+    manifest["online"] = {"threshold": pick["threshold"], "hysteresis": pick["hysteresis"]}
+    manifest["operating_point"] = dict(about, rest_false_budget=max_rest_false, picked=pick,
+                                       tradeoff=rows)
+    path.write_text(json.dumps(manifest, indent=2))
+    return pick

@@ -95,3 +95,22 @@ def test_cohort_seed_is_for_the_synthetic_source_only(capsys):
     assert main(["calibrate", "--source", "lsl:nothing", "--cohort-seed", "7", "--out", "x"]) == 2
     err = capsys.readouterr().err
     assert "--cohort-seed" in err and "Traceback" not in err
+
+
+def test_calibrate_sets_the_operating_point_on_a_second_session(tmp_path):
+    out = tmp_path / "op"
+    assert main(["calibrate", "--source", "synthetic", "--cohort-seed", "7", "--subject", "3",
+                 "--trials", "3", "--rest-false", "0.05", "--operating-trials", "2",
+                 "--out", str(out), *FAST]) == 0
+    decoder = OnlineDecoder.from_bundle(out)
+    op = decoder.manifest["operating_point"]
+    assert op["rest_false_budget"] == 0.05 and op["trials_per_class"] == 2
+    assert decoder.threshold == op["picked"]["threshold"] == decoder.manifest["online"]["threshold"]
+    within = [r for r in op["tradeoff"] if r["rest_false_movement"] <= 0.05]
+    assert not within or decoder.threshold == min(r["threshold"] for r in within)
+
+
+def test_a_bad_budget_is_one_sentence_before_any_session(capsys):
+    assert main(["calibrate", "--source", "synthetic", "--rest-false", "1.5", "--out", "x"]) == 2
+    err = capsys.readouterr().err
+    assert "--rest-false" in err and "Traceback" not in err

@@ -87,19 +87,13 @@ def set_operating_point(bundle: Path, subject: int, rest_false: float) -> dict:
     manifest, and return the trade-off (models/default's on the same session beside it)."""
     from brave_sim.decode.cli import record_calibration
     from brave_sim.decode.online import OnlineDecoder
-    from brave_sim.decode.operating_point import pick_threshold, stream_session, tradeoff
+    from brave_sim.decode.operating_point import stream_session, tradeoff, write_operating_point
 
     session = record_calibration("synthetic", 10, seed=3000 + subject, subject=subject,
                                  cohort_seed=COHORT_SEED, log=lambda *a: None)
     rows = tradeoff(stream_session(OnlineDecoder.from_bundle(bundle), session))
-    pick = pick_threshold(rows, rest_false)
+    pick = write_operating_point(bundle, rows, rest_false, session_seed=3000 + subject)
     default_rows = tradeoff(stream_session(OnlineDecoder.from_bundle(Path("models/default")), session))
-    manifest_path = bundle / "manifest.json"
-    manifest = json.loads(manifest_path.read_text())
-    manifest["online"] = {"threshold": pick["threshold"], "hysteresis": pick["hysteresis"]}
-    manifest["operating_point"] = {"rest_false_budget": rest_false, "session_seed": 3000 + subject,
-                                   "picked": pick, "tradeoff": rows}
-    manifest_path.write_text(json.dumps(manifest, indent=2))
     print(f"subject {subject}: threshold {pick['threshold']} (rest moves "
           f"{pick['rest_false_movement']:.3f}, imagery followed {pick['imagery_recall']:.3f}; "
           f"within budget: {pick['within_budget']})", flush=True)

@@ -32,7 +32,8 @@ def main(argv=None) -> int:
 
     from brave_sim.decode.datasets import read_recording
     from brave_sim.decode.online import OnlineDecoder
-    from brave_sim.decode.operating_point import pick_threshold, pooled, stream_session, tradeoff
+    from brave_sim.decode.operating_point import (pooled, stream_session, tradeoff,
+                                                  write_operating_point)
     from brave_sim.decode.train import TrainSettings, train_bundle
     from brave_sim.paths import shared_data_dir
 
@@ -67,21 +68,15 @@ def main(argv=None) -> int:
             folds[f"R{train_run}->R{other}"] = tradeoff(stream_session(
                 OnlineDecoder.from_bundle(path), runs[other], event_map=EVENTS))
         rows = pooled(list(folds.values()))
-        pick = pick_threshold(rows, args.rest_false)
         target = args.out / subject
         if target.exists():
             shutil.rmtree(target)
         shutil.copytree(args.bundles / subject if args.deploy == "both" else folds_dir / f"{subject}_R04",
                         target)
-        manifest_path = target / "manifest.json"
-        manifest = json.loads(manifest_path.read_text())
-        manifest["online"] = {"threshold": pick["threshold"], "hysteresis": pick["hysteresis"]}
-        manifest["operating_point"] = {"rest_false_budget": args.rest_false,
-                                       "chosen_on": ("leave-one-run-out over R04 / R08"
-                                                     if args.deploy == "both" else
-                                                     "R08 (the bundle is trained on R04 only)"),
-                                       "picked": pick, "tradeoff": rows}
-        manifest_path.write_text(json.dumps(manifest, indent=2))
+        pick = write_operating_point(target, rows, args.rest_false,
+                                     chosen_on=("leave-one-run-out over R04 / R08"
+                                                if args.deploy == "both" else
+                                                "R08 (the bundle is trained on R04 only)"))
         report[subject] = {"folds": folds, "pooled": rows, "picked": pick, "deploy": args.deploy,
                            "rest_false_budget": args.rest_false}
         report_file.write_text(json.dumps(report, indent=2, sort_keys=True))

@@ -29,14 +29,15 @@ def heatmap(cells: list[dict], key: str, path: Path, title: str, label: str,
             vmin=None, vmax=None) -> Path:
     """One value per gain pair as a coloured grid, each cell annotated, the best one outlined."""
     kas, khs, grid = _grid(cells, key)
-    fig, ax = plt.subplots(figsize=(1.1 * len(kas) + 2.5, 0.8 * len(khs) + 2.0), dpi=110)
+    # wide enough for the title even on a 2 x 2 grid
+    fig, ax = plt.subplots(figsize=(max(1.1 * len(kas) + 2.5, 5.8), 0.8 * len(khs) + 2.0), dpi=110)
     image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", cmap=cmap, aspect="auto",
                       vmin=vmin, vmax=vmax)
     ax.set_xticks(range(len(kas)), [f"{k:g}" for k in kas])
     ax.set_yticks(range(len(khs)), [f"{k:g}" for k in khs])
     ax.set_xlabel("K_a (rad per decoded action)")
     ax.set_ylabel("K_h (rad per voice nudge)")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     ax.set_facecolor("0.85")  # cells without a value (e.g. no successful grasp) stay grey
     for (i, j), v in np.ndenumerate(grid):
         if not math.isfinite(v):

@@ -234,6 +234,20 @@ class OnlineDecoder:
             return members, members
         return _softmax(self.meta_W @ members + self.meta_b), members
 
+    def probabilities_of(self, windows: np.ndarray) -> np.ndarray:
+        """Class probabilities of ICA-cleaned windows (N, C, T) as `decide` computes them, leaving
+        the stream's state alone (no smoothing, recentring or session update): for running a
+        recorded session offline (brave_sim.decode.operating_point)."""
+        X = self._prepared(np.asarray(windows, np.float32))
+        if self.engine is not None:
+            members = self.engine.run(X)[1].astype(np.float64)
+        else:
+            aligned = np.einsum("cd,ndt->nct", self._alignment, np.asarray(X, np.float64))
+            members = np.asarray(self.model.member_probabilities(aligned), np.float64)
+        if self.meta_W is None:
+            return members
+        return _softmax(members @ self.meta_W.T + self.meta_b, axis=1)
+
     def _choose(self, proba: np.ndarray) -> str:
         best = int(np.argmax(proba))
         current = self._label

@@ -57,8 +57,7 @@ def stream_session(decoder, raw, decision_rate_hz: float = 15.0, batch: int = 25
     probs = []
     for i in range(0, len(ends), batch):
         windows = np.stack([clean[:, e - width:e] for e in ends[i:i + batch]])
-        probs.append(np.vstack([decoder._probabilities(w[None])[0] for w in windows])
-                     if decoder.engine is None else decoder.engine.run(windows)[0])
+        probs.append(decoder.probabilities_of(windows))
     t = ends / sfreq
     cue = np.full(len(t), "idle", dtype=object)
     since_onset = np.full(len(t), np.inf)

@@ -117,3 +117,13 @@ def test_recentre_adaptation_runs_and_needs_an_aligned_model(fitted_tiny, mi_win
     plain = BraveEnsemble(members=("rf",), n_estimators=5).fit(X, y)
     with pytest.raises(ValueError, match="align"):
         OnlineDecoder(plain, adaptation="recentre")
+
+
+@pytest.mark.parametrize("engine", ["onnx", "python"])
+def test_batch_probabilities_are_the_per_decision_ones(tiny_bundle, engine):
+    dec = OnlineDecoder.from_bundle(tiny_bundle, engine=engine)
+    X, _, _ = make_mi_windows(2, 2, seed=9)
+    batch = dec.probabilities_of(X)
+    one_by_one = np.vstack([dec._probabilities(x[None])[0] for x in X])
+    assert batch.shape == (len(X), len(dec.classes))
+    assert np.allclose(batch, one_by_one, atol=1e-6)

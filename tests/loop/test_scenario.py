@@ -148,3 +148,19 @@ def test_ka_zero_is_voice_alone_and_negative_gains_are_refused():
     assert Scenario().with_overrides(ka=0.0).control.ka == 0.0
     with pytest.raises(BraveError, match="'control.ka'"):
         Scenario().with_overrides(ka=-0.01)
+
+
+def _sweep_scenarios():
+    import tomllib
+
+    return sorted(p.name for p in SCENARIOS.glob("*.toml") if "sweep" in tomllib.loads(p.read_text()))
+
+
+@pytest.mark.parametrize("name", _sweep_scenarios())
+def test_shipped_sweep_files_validate_with_every_subject_override(name):
+    from brave_sim.study.sweep_file import load_sweep_file
+
+    scenario, defaults = load_sweep_file(SCENARIOS / name)
+    assert scenario.name == Path(name).stem
+    for entry in defaults.subject_overrides or []:
+        scenario.with_overrides(**entry)  # every key and value is one the scenario accepts

@@ -195,8 +195,9 @@ class UserConfig(_Section):
     #: say the next fine nudge only once the last one could be seen landed (the same time as
     #: accept_after_landing), not as soon as the word could have been heard
     nudge_after_landing: bool = False
-    #: with fine_by_imagery: after this many imagery bursts on one target that did not bring the
-    #: joint half a tolerance closer, travel to it by voice nudges (0: imagery every time)
+    #: with fine_by_imagery: once this many planned bursts' worth of imagery time (summed, cut
+    #: short ones too) on one target has not brought the joint a tolerance closer, travel to it
+    #: by voice nudges (0: imagery every time)
     imagery_tries: int = Field(0, ge=0, le=100)
 
     @model_validator(mode="after")

@@ -133,9 +133,10 @@ class UserSettings:
     #: once the word could have been heard: a position seen while the step is still on its way
     #: is not where it stops
     nudge_after_landing: bool = False
-    #: with fine_by_imagery: after this many bursts of imagery on one target that did not bring
-    #: the joint half a tolerance closer, the user travels to that target by voice nudges (it
-    #: learned in calibration how seldom its imagery moves the arm); 0: imagery every time
+    #: with fine_by_imagery: once the user has imagined this many planned bursts' worth of time
+    #: (tries x max(min_imagery_s, 1 s), summed over bursts, cut-short ones too) on one target
+    #: without the joint coming a tolerance closer, it travels to that target by voice
+    #: nudges (it learned in calibration how seldom its imagery moves the arm); 0: imagery always
     imagery_tries: int = 0
     extra: dict = field(default_factory=dict)
 
@@ -179,10 +180,11 @@ class SimulatedUser:
         #: accept_after_landing / nudge_after_landing: when the last nudge said can be seen landed
         self._nudge_seen_landed = -np.inf
         self._obs: Observation | None = None
-        #: imagery_tries: the burst under way (target key, |error| when it began) and, per
-        #: target, the bursts that did not bring the joint closer
+        #: imagery_tries: the burst under way (target key, when it began) and, per target, the
+        #: |error| imagery is measured against and the imagery time spent since it last helped
         self._burst: tuple[str, float] | None = None
-        self._failed_bursts: dict[str, int] = {}
+        self._imagery_from: dict[str, float] = {}
+        self._imagery_spent: dict[str, float] = {}
 
     @property
     def phase(self) -> str:
@@ -369,6 +371,7 @@ class SimulatedUser:
             self.intent = "idle"
             if self._within_since is None:
                 self._within_since = t
+            self._end_burst(t, key, error)
             landed = not self.s.accept_after_landing or t >= self._nudge_seen_landed
             if t - self._within_since >= self.s.dwell_s and t >= self._settle_until and landed:
                 self._advance_phase(t, obs)
@@ -397,7 +400,7 @@ class SimulatedUser:
             # short only when the joint is seen past the target
             if t < self._pulse_until and moving * error > 0:
                 return self._maybe_reject(t)
-            self._end_burst(key, error)
+            self._end_burst(t, key, error)
             self.intent = "idle"
             self._settle_until = max(self._settle_until, t + self.s.reaction_delay_s
                                      + self.s.decoder_lag_s)
@@ -407,7 +410,7 @@ class SimulatedUser:
               and not self._imagery_given_up(key)):
             # plan a movement that covers most of the error at the speed K_a gives
             self.intent = direction
-            self._burst = (key, abs(error))
+            self._start_burst(t, key, error)
             duration = (abs(error) - 0.5 * self.s.tolerance_rad) / max(self.s.drive_speed_rad_s, 1e-6)
             duration = max(0.0, duration - self.s.anticipate_s)
             # a decoder that needs a whole window of imagery sees nothing in a shorter burst
@@ -417,19 +420,33 @@ class SimulatedUser:
             self._say(self._nudge_word(error), t)
         return self._maybe_reject(t)
 
-    def _end_burst(self, key: str, error: float) -> None:
-        """A burst of imagery ends: count it failed when the joint came less than half a
-        tolerance closer to the target it was for."""
-        if self._burst is not None and self._burst[0] == key \
-                and abs(error) > self._burst[1] - 0.5 * self.s.tolerance_rad:
-            self._failed_bursts[key] = self._failed_bursts.get(key, 0) + 1
-            if self._failed_bursts[key] == self.s.imagery_tries:
-                self.events.append({"event": "user_imagery_given_up", "t": self._obs.t,
-                                    "target": key})
+    def _start_burst(self, t: float, key: str, error: float) -> None:
+        if self._burst is not None:  # one that ended in another branch
+            self._end_burst(t, self._burst[0], error)
+        self._imagery_from.setdefault(key, abs(error))
+        self._burst = (key, t)
+
+    def _end_burst(self, t: float, key: str, error: float) -> None:
+        """A burst of imagery ends (run out, cut short, or the joint seen on target): add its
+        time to the target's imagery spent, unless the joint came a tolerance closer than where
+        imagery started (then count again from here; less than that can be perception noise)."""
+        if self._burst is None:
+            return
+        burst_key, started = self._burst
         self._burst = None
+        if burst_key != key:
+            return
+        if abs(error) < self._imagery_from[key] - self.s.tolerance_rad:
+            self._imagery_from[key], self._imagery_spent[key] = abs(error), 0.0
+            return
+        was_given_up = self._imagery_given_up(key)
+        self._imagery_spent[key] = self._imagery_spent.get(key, 0.0) + (t - started)
+        if self._imagery_given_up(key) and not was_given_up:
+            self.events.append({"event": "user_imagery_given_up", "t": t, "target": key})
 
     def _imagery_given_up(self, key: str) -> bool:
-        return 0 < self.s.imagery_tries <= self._failed_bursts.get(key, 0)
+        budget = self.s.imagery_tries * max(self.s.min_imagery_s, 1.0)
+        return self.s.imagery_tries > 0 and self._imagery_spent.get(key, 0.0) >= budget - 1e-9
 
     def _nudge_wait_until(self) -> float:
         """Until when a fine nudge waits: the last word's expected effect, and with

@@ -53,3 +53,24 @@ def test_imagery_that_works_is_kept():
     assert not any(w in ("up", "down") for w, _ in said)  # no nudge: imagery placed the base
     assert user.phase != "turn"
     assert not any(e["event"] == "user_imagery_given_up" for e in user.events)
+
+
+def test_bursts_cut_short_at_the_tolerance_edge_count_too():
+    """The base sits just outside the tolerance: perception noise makes the user start a burst, see
+    the base within tolerance a moment later, and start again, never finishing one. Their time
+    adds up, and the user turns to a nudge once it reaches the tries' worth."""
+    settings = UserSettings(reaction_delay_s=0.0, perception_noise_rad=0.01, tolerance_rad=0.03,
+                            nudge_step_rad=0.1, drive_speed_rad_s=0.15, min_imagery_s=2.0,
+                            decoder_lag_s=0.0, fine_by_imagery=True, imagery_tries=1,
+                            dwell_s=0.5)
+    voice = _Voice()
+    user = SimulatedUser(PLAN, voice, settings, rng=np.random.default_rng(4))
+    starts = 0
+    for t in np.arange(0.0, 20.0, 0.05):
+        user.observe(Observation(float(t), np.array([0.465, 0.5, 0, 0, 0, 0, 0], float), "base", False))
+        before = user.intent
+        user.act(float(t))
+        starts += before != "right" and user.intent == "right"
+    given_up = [e for e in user.events if e["event"] == "user_imagery_given_up"]
+    assert starts > 3 and given_up
+    assert voice.said and voice.said[0][0] == "up" and voice.said[0][1] >= given_up[0]["t"]

@@ -147,11 +147,12 @@ if [[ $which == synthetic_calibrated ]]; then
   run synthetic_r5_grid scenarios/sweep_synthetic.toml --ka 0,0.01,0.02 --kh 0.12,0.2 --seeds 2
 fi
 if [[ $which == synthetic_calibrated_confirm ]]; then
-  # the pick on 5 fresh seeds per subject (600-604, never used before), models/default beside it
-  run "synthetic_calibrated_confirm_fa$REST_FALSE" scenarios/sweep_synthetic_calibrated.toml \
+  # the picks on 5 fresh seeds per subject (R5_SEED and up; round 5: 600, 700, 800, 900),
+  # models/default and the voice alone beside them
+  run "synthetic_calibrated_confirm${R5_SEED:-600}_fa$REST_FALSE" scenarios/sweep_synthetic_calibrated.toml \
       --ka 0.01 --kh 0.12,0.2 --seeds 5 --base-seed "${R5_SEED:-600}"
-  run synthetic_r5_confirm scenarios/sweep_synthetic.toml --ka 0,0.01 --kh 0.12,0.2 --seeds 5 \
-      --base-seed "${R5_SEED:-600}"
+  run "synthetic_r5_confirm${R5_SEED:-600}" scenarios/sweep_synthetic.toml --ka 0,0.01 --kh 0.12,0.2 \
+      --seeds 5 --base-seed "${R5_SEED:-600}"
 fi
 if [[ $which == replay_op || $which == replay_op_confirm ]]; then
   [ -d runs/study_bundles/S006 ] || .venv/bin/python docs/results/study/make_replay_bundles.py \
@@ -166,9 +167,9 @@ if [[ $which == replay_op ]]; then
   run replay_r5_grid scenarios/sweep_replay.toml --ka 0,0.01,0.02 --kh 0.12,0.2 --seeds 4
 fi
 if [[ $which == replay_op_confirm ]]; then
-  # 10 fresh seeds per subject (600-609)
-  run "replay_op_confirm_fa$REST_FALSE" scenarios/sweep_replay_operating_point.toml \
-      --ka "${REP_OP_KA:-0.01}" --kh "${REP_OP_KH:-0.2}" --seeds 10 --base-seed "${R5_SEED:-600}"
-  run replay_r5_confirm scenarios/sweep_replay.toml --ka "0,${REP_OP_KA:-0.01}" --kh "${REP_OP_KH:-0.2}" \
-      --seeds 10 --base-seed "${R5_SEED:-600}"
+  # 10 fresh seeds per subject (R5_SEED and up; round 5 used 700, 800 and 900)
+  run "replay_op_confirm${R5_SEED:-600}_fa$REST_FALSE" scenarios/sweep_replay_operating_point.toml \
+      --ka "${REP_OP_KA:-0.01,0.02}" --kh "${REP_OP_KH:-0.12}" --seeds 10 --base-seed "${R5_SEED:-600}"
+  run "replay_r5_confirm${R5_SEED:-600}" scenarios/sweep_replay.toml --ka "0,${REP_OP_KA:-0.01,0.02}" \
+      --kh "${REP_OP_KH:-0.12}" --seeds 10 --base-seed "${R5_SEED:-600}"
 fi

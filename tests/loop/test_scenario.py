@@ -157,10 +157,18 @@ def _sweep_scenarios():
 
 
 @pytest.mark.parametrize("name", _sweep_scenarios())
-def test_shipped_sweep_files_validate_with_every_subject_override(name):
+def test_shipped_sweep_files_validate_with_every_subject_override(name, tmp_path):
+    """Bundles that the study scripts make under runs/ (absent from a fresh checkout) are stood
+    in for by models/default; every other path is the file's own."""
+    import re
+
     from brave_sim.study.sweep_file import load_sweep_file
 
-    scenario, defaults = load_sweep_file(SCENARIOS / name)
+    root = SCENARIOS.parent
+    text = (SCENARIOS / name).read_text().replace('"../', f'"{root}/').replace(':../', f':{root}/')
+    text = re.sub(r'"[^"]*/runs/[^"]*"', f'"{root}/models/default"', text)
+    (tmp_path / name).write_text(text)
+    scenario, defaults = load_sweep_file(tmp_path / name)
     assert scenario.name == Path(name).stem
     for entry in defaults.subject_overrides or []:
         scenario.with_overrides(**entry)  # every key and value is one the scenario accepts

@@ -32,6 +32,18 @@ ADAPTATIONS = (None, "meta", "recentre", "session")
 SMOOTHINGS = ("boxcar", "exponential")
 
 
+def schmitt_label(proba, classes: list, current: str, threshold: float, hysteresis: float) -> str:
+    """The trigger on the class probabilities: enter a movement class at p >= threshold +
+    hysteresis, keep the current one while its p >= threshold - hysteresis, else idle."""
+    best = int(np.argmax(proba))
+    if classes[best] not in IDLE_CLASSES and proba[best] >= threshold + hysteresis:
+        return classes[best]
+    if current in classes and current not in IDLE_CLASSES \
+            and proba[classes.index(current)] >= threshold - hysteresis:
+        return current  # hold the current movement
+    return "idle"
+
+
 class OnlineDecoder:
     """Stream decoder around a fitted BraveEnsemble (or an OnnxEnsemble engine).
 
@@ -222,11 +234,15 @@ class OnlineDecoder:
         return np.einsum("cd,ndt->nct", pre, window).astype(np.float32)
 
     def _members(self, window: np.ndarray) -> np.ndarray:
-        X = self._prepared(window)
+        return self._members_of(window)[0]
+
+    def _members_of(self, windows: np.ndarray) -> np.ndarray:
+        """(N, members x classes): every member's probabilities for each ICA-cleaned window."""
+        X = self._prepared(windows)
         if self.engine is not None:
-            return self.engine.run(X)[1][0].astype(np.float64)
+            return self.engine.run(X)[1].astype(np.float64)
         aligned = np.einsum("cd,ndt->nct", self._alignment, np.asarray(X, np.float64))
-        return self.model.member_probabilities(aligned)[0]
+        return np.asarray(self.model.member_probabilities(aligned), np.float64)
 
     def _probabilities(self, window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         members = self._members(window)
@@ -238,29 +254,13 @@ class OnlineDecoder:
         """Class probabilities of ICA-cleaned windows (N, C, T) as `decide` computes them, leaving
         the stream's state alone (no smoothing, recentring or session update): for running a
         recorded session offline (brave_sim.decode.operating_point)."""
-        X = self._prepared(np.asarray(windows, np.float32))
-        if self.engine is not None:
-            members = self.engine.run(X)[1].astype(np.float64)
-        else:
-            aligned = np.einsum("cd,ndt->nct", self._alignment, np.asarray(X, np.float64))
-            members = np.asarray(self.model.member_probabilities(aligned), np.float64)
+        members = self._members_of(np.asarray(windows, np.float32))
         if self.meta_W is None:
             return members
         return _softmax(members @ self.meta_W.T + self.meta_b, axis=1)
 
     def _choose(self, proba: np.ndarray) -> str:
-        best = int(np.argmax(proba))
-        current = self._label
-        moving = [i for i, c in enumerate(self.classes) if c not in IDLE_CLASSES]
-        enter = self.threshold + self.hysteresis
-        stay = self.threshold - self.hysteresis
-        if best in moving and proba[best] >= enter:
-            self._label = self.classes[best]
-        elif current in self.classes and current not in IDLE_CLASSES \
-                and proba[self.classes.index(current)] >= stay:
-            pass  # hold the current movement
-        else:
-            self._label = "idle"
+        self._label = schmitt_label(proba, self.classes, self._label, self.threshold, self.hysteresis)
         return self._label
 
     def _update_recentre(self, window: np.ndarray) -> None:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brave_sim.decode.online import IDLE_CLASSES
+from brave_sim.decode.online import IDLE_CLASSES, schmitt_label
 
 #: thresholds tried, in order (the entry level is threshold + hysteresis)
 THRESHOLDS = (0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95)
@@ -79,17 +79,10 @@ def stream_session(decoder, raw, decision_rate_hz: float = 15.0, batch: int = 25
 
 def decide_all(probabilities: np.ndarray, classes: list, threshold: float,
                hysteresis: float = HYSTERESIS) -> np.ndarray:
-    """The labels `OnlineDecoder._choose` gives a run of probabilities (same Schmitt trigger)."""
-    moving = [i for i, c in enumerate(classes) if c not in IDLE_CLASSES]
+    """The labels `OnlineDecoder` gives a run of probabilities (its `schmitt_label` trigger)."""
     current, out = "idle", []
     for p in probabilities:
-        best = int(np.argmax(p))
-        if best in moving and p[best] >= threshold + hysteresis:
-            current = classes[best]
-        elif current != "idle" and p[classes.index(current)] >= threshold - hysteresis:
-            pass
-        else:
-            current = "idle"
+        current = schmitt_label(p, classes, current, threshold, hysteresis)
         out.append(current)
     return np.array(out, dtype=object)
 

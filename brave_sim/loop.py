@@ -91,8 +91,7 @@ def make_eeg_source(scenario: Scenario, clock: Clock, seed: int):
     options = {}
     if spec == "synthetic" and scenario.eeg.cohort_seed is not None:
         synthetic = _need("brave_sim.eeg.synthetic", "the synthetic EEG cohort")
-        subject = scenario.eeg.subject
-        options["params"] = synthetic.make_cohort(subject + 1, scenario.eeg.cohort_seed)[subject]
+        options["params"] = synthetic.cohort_member(scenario.eeg.subject, scenario.eeg.cohort_seed)
     return mod.make_source(spec, clock=clock, seed=seed, subject=scenario.eeg.subject, **options)
 
 
@@ -102,10 +101,7 @@ def filter_settings(scenario: Scenario, decoder=None) -> dict:
     manifest = getattr(decoder, "manifest", None) or {}
     filters = manifest.get("filters") if scenario.decoder.bundle_filters else None
     if filters:
-        settings = {"band": tuple(float(f) for f in filters["band"]), "notch": filters.get("notch")}
-        if filters.get("order"):
-            settings["order"] = int(filters["order"])
-        return settings
+        return _need("brave_sim.eeg.filters", "the streaming EEG filters").filter_options(filters)
     return {"band": tuple(scenario.eeg.band), "notch": scenario.eeg.notch}
 
 

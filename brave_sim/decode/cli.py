@@ -163,11 +163,9 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
     clock = SimClock() if simulated else WallClock()
     options = {}
     if simulated and cohort_seed is not None:
-        from brave_sim.eeg.synthetic import make_cohort
+        from brave_sim.eeg.synthetic import cohort_member
 
-        if subject < 0:
-            raise BraveError(f"--subject must be 0 or more, not {subject}.")
-        options["params"] = make_cohort(subject + 1, cohort_seed)[subject]
+        options["params"] = cohort_member(subject, cohort_seed)
     elif cohort_seed is not None:
         raise BraveError("--cohort-seed applies to the synthetic source only.")
     source = make_source(spec, clock, seed=seed, subject=subject, **options)

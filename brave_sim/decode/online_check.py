@@ -25,7 +25,7 @@ def online_agreement(bundle, subject: int = 0, seconds: float = 120.0, seed: int
     """
     from brave_sim.clock import SimClock
     from brave_sim.decode.online import OnlineDecoder
-    from brave_sim.eeg.filters import StreamingFilter
+    from brave_sim.eeg.filters import StreamingFilter, filter_options
     from brave_sim.eeg.synthetic import SyntheticEEG, make_cohort
     from brave_sim.interfaces import Chunk
 
@@ -34,8 +34,7 @@ def online_agreement(bundle, subject: int = 0, seconds: float = 120.0, seed: int
     clock = SimClock()
     params = make_cohort(subject + 1, decoder.manifest.get("data", {}).get("seed", 0))[subject]
     source = SyntheticEEG(params, clock, seed=seed + 17, chunk=5)
-    filt = StreamingFilter(source.info.sfreq, len(source.info.ch_names), band=tuple(f["band"]),
-                           order=f["order"], notch=f["notch"])
+    filt = StreamingFilter(source.info.sfreq, len(source.info.ch_names), **filter_options(f))
     rng = np.random.default_rng(seed)
     n_blocks = int(seconds // block_s)
     intents = rng.permutation(np.resize(["left", "right", "idle"], n_blocks))

@@ -41,13 +41,11 @@ def stream_session(decoder, raw, decision_rate_hz: float = 15.0, batch: int = 25
 
     `event_map` names the decoder's class of each annotation (e.g. EEGMMIDB's T1=left, T2=right,
     T0=idle); annotations it leaves out are not cues. Without it the annotations are classes."""
-    from brave_sim.eeg.filters import StreamingFilter
+    from brave_sim.eeg.filters import StreamingFilter, filter_options
 
     manifest = getattr(decoder, "manifest", None) or {}
-    filters = manifest.get("filters") or {}
-    settings = {"band": tuple(filters.get("band", (8.0, 30.0))), "notch": filters.get("notch", 50.0)}
-    if filters.get("order"):
-        settings["order"] = int(filters["order"])
+    # a bundle without a filters block was trained with the training defaults
+    settings = filter_options(manifest.get("filters") or {"band": (8.0, 30.0), "notch": 50.0})
     sfreq = float(raw.info["sfreq"])
     data = raw.get_data() * 1e6
     filtered = StreamingFilter(sfreq, data.shape[0], **settings).process(data)

@@ -27,6 +27,15 @@ def design_sos(sfreq: float, band=(0.5, 45.0), order: int = 6, notch: float | No
     return sos
 
 
+def filter_options(spec: dict) -> dict:
+    """StreamingFilter keywords from a decoder bundle's "filters" block (band, notch, order as
+    training wrote them; order left at the filter's default when the block has none)."""
+    options = {"band": tuple(float(f) for f in spec["band"]), "notch": spec.get("notch")}
+    if spec.get("order"):
+        options["order"] = int(spec["order"])
+    return options
+
+
 class StreamingFilter:
     """Band-pass + notch for (n_channels, n) chunks; state carries over between calls.
 

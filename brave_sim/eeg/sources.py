@@ -35,13 +35,11 @@ def make_source(spec: str, clock, seed: int = 0, subject: int = 0, monitor: bool
     own_channels = "ch_names" in kw and kw["ch_names"] is None  # keep the file's channels
     target = tuple(kw.get("ch_names") or CYTON_DAISY_CHANNELS)
     if kind == "synthetic":
-        from brave_sim.eeg.synthetic import SyntheticEEG, make_cohort
+        from brave_sim.eeg.synthetic import SyntheticEEG, cohort_member
 
         params = kw.pop("params", None)
         if params is None:
-            if subject < 0:
-                raise BraveError(f"subject must be 0 or more, not {subject}")
-            params = make_cohort(subject + 1, seed)[subject]
+            params = cohort_member(subject, seed)
         src = SyntheticEEG(params, clock, seed=seed, artifacts=_artifacts(kw.pop("artifacts", None)),
                            sfreq=sfreq, chunk=int(kw.pop("chunk", 1)))
     elif kind == "replay":

@@ -106,6 +106,14 @@ def make_cohort(n_subjects: int, seed: int) -> list[SubjectParams]:
     return out
 
 
+def cohort_member(subject: int, seed: int) -> SubjectParams:
+    """Subject `subject` (0-based) of the cohort `seed`: the same person however many others
+    are drawn with it."""
+    if subject < 0:
+        raise BraveError(f"subject must be 0 or more, not {subject}.")
+    return make_cohort(subject + 1, seed)[subject]
+
+
 def _unit_rms_sos(sos: np.ndarray) -> np.ndarray:
     """Scale a filter so that unit white noise comes out with unit RMS (impulse-response energy)."""
     h = signal.sosfilt(sos, np.r_[1.0, np.zeros(8191)])

@@ -70,7 +70,28 @@ def fold_net_probabilities(session, samples: np.ndarray) -> np.ndarray:
     return session.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
 
 
-class EmbedKwsFusion:
+class FusedWordDecision:
+    """What every fused back-end does with its candidates: the classifier ranks the command
+    words by the features `candidates(samples)` gives, and the best one passes the threshold or
+    nothing is heard. Needs `classes`, `model`, `threshold` and `_ignore` (words left out)."""
+
+    @property
+    def words(self) -> tuple[str, ...]:
+        return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
+
+    def decide(self, samples: np.ndarray) -> tuple[str, float]:
+        """The best word and P(it is right), before the threshold."""
+        words, feats = self.candidates(samples)
+        keep = [i for i, w in enumerate(words) if w not in self._ignore]
+        j, p = self.model.best(feats[keep])
+        return words[keep[j]], p
+
+    def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
+        word, p = self.decide(samples)
+        return (None, p) if p < self.threshold else (word, p)
+
+
+class EmbedKwsFusion(FusedWordDecision):
     """Back-end `fusion-embed`: shipped embed head + kws fold nets (ONNX) + the fused classifier."""
 
     name = "fusion-embed"
@@ -104,22 +125,11 @@ class EmbedKwsFusion:
         self._nets = cpu_session(model_dir / NETS_FILE)
         self._ignore = set(self.words) - set(words) if words is not None else set()
 
-    @property
-    def words(self) -> tuple[str, ...]:
-        return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
-
     def kws_probabilities(self, samples: np.ndarray) -> np.ndarray:
         """(n_nets, classes): each fold net's softmax of the utterance centred in one second."""
         return fold_net_probabilities(self._nets, samples)
 
-    def decide(self, samples: np.ndarray) -> tuple[str, float]:
-        """The best word and P(it is right), before the threshold."""
-        words, feats = candidate_features(self.embed.probabilities(samples), self.kws_probabilities(samples),
-                                          self.classes)
-        keep = [i for i, w in enumerate(words) if w not in self._ignore]
-        j, p = self.model.best(feats[keep])
-        return words[keep[j]], p
-
-    def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
-        word, p = self.decide(samples)
-        return (None, p) if p < self.threshold else (word, p)
+    def candidates(self, samples: np.ndarray) -> tuple[list[str], np.ndarray]:
+        """(words, (n_words, FEATURE_NAMES)): the embed head's and the kws nets' evidence."""
+        return candidate_features(self.embed.probabilities(samples), self.kws_probabilities(samples),
+                                  self.classes)

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.voice.dataset import SILENCE, UNKNOWN
+from brave_sim.voice.fusion_embed import FusedWordDecision
 from brave_sim.voice.whisper_scores import WhisperEvidence
 
 FUSION_WHISPER_DIR = Path(__file__).resolve().parent / "models" / "fusion_whisper"
@@ -113,7 +113,7 @@ def all_candidate_features(ev: WhisperEvidence, words, n_samples: int) -> np.nda
 ALL_WHISPER_FEATURE_NAMES = WHISPER_FEATURE_NAMES + EXTRA_FEATURE_NAMES
 
 
-class WhisperFusion:
+class WhisperFusion(FusedWordDecision):
     """Back-end `fusion-whisper`: embed head + kws fold nets (ONNX) + Whisper tiny.en + the classifier."""
 
     name = "fusion-whisper"
@@ -159,10 +159,6 @@ class WhisperFusion:
                                      max_tokens=w["max_tokens"])
         self._ignore = set(self.words) - set(words) if words is not None else set()
 
-    @property
-    def words(self) -> tuple[str, ...]:
-        return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
-
     def candidates(self, samples: np.ndarray) -> tuple[list[str], np.ndarray]:
         """(words, (n_words, features)): every source's evidence for each command word."""
         from brave_sim.voice.fusion_embed import candidate_features, fold_net_probabilities
@@ -172,13 +168,3 @@ class WhisperFusion:
         ev = self.whisper.score(samples)
         return words, np.column_stack([f, all_candidate_features(ev, words, len(samples))])[:, self._columns]
 
-    def decide(self, samples: np.ndarray) -> tuple[str, float]:
-        """The best word and P(it is right), before the threshold."""
-        words, feats = self.candidates(samples)
-        keep = [i for i, w in enumerate(words) if w not in self._ignore]
-        j, p = self.model.best(feats[keep])
-        return words[keep[j]], p
-
-    def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
-        word, p = self.decide(samples)
-        return (None, p) if p < self.threshold else (word, p)

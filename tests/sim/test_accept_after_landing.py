@@ -12,11 +12,12 @@ class _Voice:
         return t + 0.5  # every word takes 0.5 s
 
 
-def _accepted_at(accept_after_landing: bool) -> float | None:
+def accepted_at(accept_after_landing: bool = False, **more) -> float | None:
     """When the user declares the turn done, seeing the base within tolerance all along after
-    it said a nudge at t = 0 (as when the arm passes through the target mid-step)."""
+    it said a nudge at t = 0 (as when the arm passes through the target mid-step); `more`:
+    further UserSettings."""
     settings = UserSettings(reaction_delay_s=0.0, perception_noise_rad=0.0, tolerance_rad=0.04,
-                            nudge_step_rad=0.1, accept_after_landing=accept_after_landing)
+                            nudge_step_rad=0.1, accept_after_landing=accept_after_landing, **more)
     user = SimulatedUser(PLAN, _Voice(), settings)
     user.observe(Observation(0.0, np.array([0.3, 0.5, 0, 0, 0, 0, 0], float), "base", False))
     user.act(0.0)
@@ -30,10 +31,10 @@ def _accepted_at(accept_after_landing: bool) -> float | None:
 
 
 def test_default_user_accepts_once_the_word_should_have_been_heard():
-    t = _accepted_at(False)
+    t = accepted_at(False)
     assert t is not None and t < 0.5 + 0.4 + NUDGE_SETTLE_S
 
 
 def test_careful_user_waits_until_its_nudge_could_be_seen_landed():
-    t = _accepted_at(True)
+    t = accepted_at(True)
     assert t is not None and t >= 0.5 + 0.4 + NUDGE_SETTLE_S

@@ -59,21 +59,7 @@ def test_coarse_pipelined_nudges_far_from_the_target_are_unchanged():
 
 def test_option_alone_leaves_the_acceptance_as_it_was():
     # the next nudge waits, the judgement "placed" does not (that is accept_after_landing's job)
-    from tests.sim.test_accept_after_landing import PLAN as P, _Voice as V
-
-    def accepted_at(**kw):
-        settings = UserSettings(reaction_delay_s=0.0, perception_noise_rad=0.0, tolerance_rad=0.04,
-                                nudge_step_rad=0.1, **kw)
-        user = SimulatedUser(P, V(), settings)
-        user.observe(Observation(0.0, np.array([0.3, 0.5, 0, 0, 0, 0, 0], float), "base", False))
-        user.act(0.0)
-        assert user._say(settings.nudge_plus, 0.0)
-        for t in np.arange(0.05, 3.0, 0.05):
-            user.observe(Observation(t, np.array([0.49, 0.5, 0, 0, 0, 0, 0], float), "base", False))
-            user.act(t)
-            if user.phase != "turn":
-                return float(t)
-        return None
+    from tests.sim.test_accept_after_landing import accepted_at
 
     assert accepted_at(nudge_after_landing=True) == accepted_at()
     assert accepted_at(nudge_after_landing=True, accept_after_landing=True) >= 0.5 + 0.4 + NUDGE_SETTLE_S

@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # research/ (the espeak word list) is not installed
 
 
 def _child(backend: str, data: str, out: str, limit: int | None, model_dir: str | None = None) -> None:
@@ -34,8 +35,8 @@ def render_espeak_set(root: Path, per_word: int, seed: int = 0) -> Path:
     """A Speech Commands style folder of espeak-ng words, held-out voices only."""
     from brave_sim.voice._audio import write_wav
     from brave_sim.voice.channel import ClipPicker
-    from brave_sim.voice.train_kws import ESPEAK_OTHER_WORDS
     from brave_sim.voice.vocabulary import DEFAULT
+    from research.voice.train_kws import ESPEAK_OTHER_WORDS
     picker = ClipPicker("espeak", seed=seed)
     for word in list(DEFAULT.words) + ["_unknown_"]:
         (root / word).mkdir(parents=True, exist_ok=True)

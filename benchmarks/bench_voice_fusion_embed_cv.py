@@ -12,8 +12,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # research/ is not installed
 
 
 def accuracy_at(words, conf, folders, idx, cmd, other, noise, target=0.02) -> float:
@@ -31,13 +35,13 @@ def main() -> int:
 
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice._embed_cv import embed_out_of_fold
-    from brave_sim.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
     from brave_sim.voice.backends import MODELS_DIR
-    from brave_sim.voice.fusion_embed_cv import build_tables, speaker_fold_of_clips, top_word_rule, tradeoff
-    from brave_sim.voice.train_fusion import cross_validate, sphinx_evidence
     from brave_sim.voice.vad import SileroVAD
     from brave_sim.voice.vocabulary import DEFAULT
+    from research.voice._embed_cv import embed_out_of_fold
+    from research.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
+    from research.voice.fusion_embed_cv import build_tables, speaker_fold_of_clips, top_word_rule, tradeoff
+    from research.voice.train_fusion import cross_validate, sphinx_evidence
 
     p = argparse.ArgumentParser()
     p.add_argument("--resamples", type=int, default=200)

@@ -17,17 +17,18 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # research/ is not installed
 from bench_voice_fusion_embed_cv import accuracy_at  # noqa: E402
 
 
 def main() -> int:
     import torch
 
-    from brave_sim.voice._fusion_cv import CLASSES
-    from brave_sim.voice.fusion_embed_cv import speaker_fold_of_clips
-    from brave_sim.voice.fusion_whisper_cv import pool, restrict_top_k, whisper_evidence, whisper_tables
-    from brave_sim.voice.train_fusion import cross_validate
     from brave_sim.voice.vocabulary import DEFAULT
+    from research.voice._fusion_cv import CLASSES
+    from research.voice.fusion_embed_cv import speaker_fold_of_clips
+    from research.voice.fusion_whisper_cv import pool, restrict_top_k, whisper_evidence, whisper_tables
+    from research.voice.train_fusion import cross_validate
 
     p = argparse.ArgumentParser()
     p.add_argument("--n-frames", type=int, default=300)

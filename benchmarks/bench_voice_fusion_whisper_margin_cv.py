@@ -14,15 +14,19 @@ validation-noise pool; cached evidence) and prints, per variant:
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # research/ is not installed
 
 
 def main() -> int:
     import torch
 
-    from brave_sim.voice.fusion_whisper_margin_cv import VARIANTS, build, run_variant
-    from brave_sim.voice.train_fusion import figures, pick_threshold
+    from research.voice.fusion_whisper_margin_cv import VARIANTS, build, run_variant
+    from research.voice.train_fusion import figures, pick_threshold
 
     p = argparse.ArgumentParser()
     p.add_argument("--resamples", type=int, default=200)

@@ -44,7 +44,7 @@ class KeywordSpotter:
         onnx_path, meta_path = model_dir / "kws.onnx", model_dir / "kws.json"
         if not onnx_path.is_file() or not meta_path.is_file():
             raise BraveError(f"no keyword-spotting model in {model_dir} "
-                             "(train one: python -m brave_sim.voice.train_kws).")
+                             "(train one: python -m research.voice.train_kws).")
         self.meta = json.loads(meta_path.read_text())
         self.classes: list[str] = list(self.meta["classes"])
         self.threshold = float(self.meta["threshold"] if threshold is None else threshold)

@@ -59,7 +59,7 @@ class EmbedHead:
         model_dir = Path(model_dir) if model_dir else EMBED_DIR
         weights, meta_path = model_dir / WEIGHTS_FILE, model_dir / META_FILE
         if not weights.is_file() or not meta_path.is_file():
-            raise BraveError(f"no embed head in {model_dir} (train one: python -m brave_sim.voice.train_embed).")
+            raise BraveError(f"no embed head in {model_dir} (train one: python -m research.voice.train_embed).")
         self.meta = json.loads(meta_path.read_text())
         digest = file_sha256(weights)
         if digest != self.meta.get("sha256", {}).get(WEIGHTS_FILE):

@@ -123,7 +123,7 @@ class FusionModel:
         (fusion's own by default; fusion-embed and fusion-whisper pass theirs)."""
         if tuple(d["feature_names"]) != tuple(feature_names):
             raise BraveError("the fusion model was trained on other features; retrain it "
-                             "(python -m brave_sim.voice.train_fusion).")
+                             "(python -m research.voice.train_fusion).")
         return cls(LogisticModel.from_dict(d["ranker"]), LogisticModel.from_dict(d["verifier"]),
                    d["threshold"], d["feature_names"])
 
@@ -146,7 +146,7 @@ class FusionRecognizer:
         model_dir = Path(model_dir) if model_dir else FUSION_DIR
         meta_path = model_dir / "fusion.json"
         if not meta_path.is_file():
-            raise BraveError(f"no fusion model in {model_dir} (train one: python -m brave_sim.voice.train_fusion).")
+            raise BraveError(f"no fusion model in {model_dir} (train one: python -m research.voice.train_fusion).")
         self.meta = json.loads(meta_path.read_text())
         _check_hashes(model_dir, self.meta)
         self.classes: list[str] = list(self.meta["classes"])

@@ -105,7 +105,7 @@ class EmbedKwsFusion(FusedWordDecision):
         meta_path = model_dir / META_FILE
         if not meta_path.is_file():
             raise BraveError(f"no fusion-embed model in {model_dir} "
-                             "(train one: python -m brave_sim.voice.fusion_embed_cv --export).")
+                             "(train one: python -m research.voice.fusion_embed_cv --export).")
         self.meta = json.loads(meta_path.read_text())
         if file_sha256(model_dir / NETS_FILE) != self.meta["sha256"][NETS_FILE]:
             raise BraveError(f"{model_dir / NETS_FILE} does not match the hash in {META_FILE}; "
@@ -113,7 +113,7 @@ class EmbedKwsFusion(FusedWordDecision):
         embed_dir = Path(embed_dir) if embed_dir else EMBED_DIR
         if file_sha256(embed_dir / WEIGHTS_FILE) != self.meta["sha256"]["embed_head"]:
             raise BraveError(f"the embed head in {embed_dir} is not the one fusion-embed was trained beside; "
-                             "retrain fusion-embed (python -m brave_sim.voice.fusion_embed_cv --export).")
+                             "retrain fusion-embed (python -m research.voice.fusion_embed_cv --export).")
         if tuple(self.meta["classifier"]["feature_names"]) != FEATURE_NAMES:
             raise BraveError("the fusion-embed model was trained on other features; retrain it.")
         self.classes: list[str] = list(self.meta["classes"])

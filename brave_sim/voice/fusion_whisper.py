@@ -132,7 +132,7 @@ class WhisperFusion(FusedWordDecision):
         meta_path = model_dir / META_FILE
         if not meta_path.is_file():
             raise BraveError(f"no fusion-whisper model in {model_dir} "
-                             "(train one: python -m brave_sim.voice.fusion_whisper_margin_cv --export known_other).")
+                             "(train one: python -m research.voice.fusion_whisper_margin_cv --export known_other).")
         self.meta = json.loads(meta_path.read_text())
         names = tuple(self.meta["classifier"]["feature_names"])
         known = tuple(FEATURE_NAMES) + ALL_WHISPER_FEATURE_NAMES

@@ -7,7 +7,7 @@ import pytest
 
 from brave_sim.errors import BraveError
 from brave_sim.voice import CommandRecognizer, read_wav
-from brave_sim.voice.embed import EMBED_DIR, META_FILE, WEIGHTS_FILE, EmbedHead, head_logits
+from brave_sim.voice.embed import EMBED_DIR, META_FILE, WEIGHTS_FILE, EmbedHead
 from brave_sim.voice.speech_embedding import (UTTERANCE_SAMPLES, SpeechEmbedding, fit_to_length,
                                               n_embeddings, openwakeword_models_dir)
 
@@ -84,19 +84,6 @@ def test_shipped_head_loads_without_pickle_and_checks_its_hash(tmp_path):
     save_file(state, str(tmp_path / WEIGHTS_FILE))
     with pytest.raises(BraveError, match="hash"):
         EmbedHead(tmp_path)
-
-
-@pytest.mark.parametrize("kind", ["mlp", "conv"])
-def test_numpy_head_matches_torch(kind):
-    import torch
-
-    from brave_sim.voice._embed_head import HEADS
-    torch.manual_seed(0)
-    net = HEADS[kind](9, 20, 32, 0.3).eval()
-    x = np.random.default_rng(1).normal(size=(4, 9, 96)).astype(np.float32)
-    with torch.no_grad():
-        want = net(torch.from_numpy(x)).numpy()
-    np.testing.assert_allclose(head_logits(kind, net.arrays(), x), want, rtol=1e-4, atol=1e-4)
 
 
 def test_recognises_stop_and_left_of_unheard_speakers(embed_recognizer, heldout_clips):

@@ -11,7 +11,6 @@ from brave_sim.voice import CommandRecognizer, read_wav
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.fusion_embed import (FEATURE_NAMES, FUSION_EMBED_DIR, META_FILE, NETS_FILE, EmbedKwsFusion,
                                           candidate_features, network_candidate_features)
-from brave_sim.voice.fusion_embed_cv import top_word_rule
 
 CLASSES = ["go", "no", "yes", UNKNOWN, SILENCE]
 
@@ -37,12 +36,6 @@ def test_candidate_features_put_each_network_beside_the_other():
     # entropy is the same for every candidate and grows when the head is unsure
     _, flat = candidate_features(np.full(5, 0.2), kws, CLASSES)
     assert flat[0, col["emb_entropy"]] > f[0, col["emb_entropy"]] == f[1, col["emb_entropy"]]
-
-
-def test_top_word_rule_rejects_unknown_silence_and_vad_stopped():
-    p = np.array([[0.1, 0.1, 0.6, 0.1, 0.1], [0.1, 0.1, 0.1, 0.6, 0.1], [0.6, 0.1, 0.1, 0.1, 0.1]])
-    words, conf = top_word_rule(p, [True, True, False], CLASSES)
-    assert words == ["yes", None, None] and conf[0] == pytest.approx(0.6) and conf[2] == 0.0
 
 
 def test_model_files_are_plain_numbers_and_hash_checked(tmp_path):

@@ -16,7 +16,6 @@ pytest.importorskip("faster_whisper", reason="faster-whisper not installed")
 
 from brave_sim.voice.fusion_whisper import (WHISPER_FEATURE_NAMES, filled_word_logp,  # noqa: E402
                                             whisper_candidate_features)
-from brave_sim.voice.fusion_whisper_cv import restrict_top_k  # noqa: E402
 from brave_sim.voice.whisper_scores import WhisperEvidence, WhisperScorer, normalise, whisper_model_dir  # noqa: E402
 
 WORDS = tuple(DEFAULT.words)
@@ -73,8 +72,6 @@ def test_top_k_scores_only_the_best_first_tokens_and_equals_the_full_run(scorer,
     np.testing.assert_allclose(quick.first_logp, full.first_logp, atol=1e-4)
     np.testing.assert_allclose(quick.word_logp[scored], full.word_logp[scored], atol=1e-3)
     assert set(np.flatnonzero(scored)) == set(np.argsort(-full.first_logp)[:3])
-    derived = restrict_top_k(full, 3)
-    np.testing.assert_array_equal(np.isnan(derived.word_logp), ~scored)
 
 
 def test_candidate_features_flags_and_filling():

@@ -1,7 +1,7 @@
 """Does fusing the `embed` head with the kws fold nets and pocketsphinx beat `embed` alone?
 
-    python -m brave_sim.voice.fusion_embed_cv [--threads 1]            # the out-of-fold table
-    python -m brave_sim.voice.fusion_embed_cv --export [--out DIR]     # + build the `fusion-embed` back-end
+    python -m research.voice.fusion_embed_cv [--threads 1]            # the out-of-fold table
+    python -m research.voice.fusion_embed_cv --export [--out DIR]     # + build the `fusion-embed` back-end
 
 Decided on out-of-fold outputs of the 85 train+validation speakers only (test speakers never
 read): every source of evidence comes from models that did not hear the clip's speaker, on the
@@ -77,7 +77,7 @@ TARGETS = (0.01, 0.02, 0.03)
 
 
 def tradeoff(best_word, best_p, folders) -> dict:
-    from brave_sim.voice.train_fusion import figures, pick_threshold
+    from research.voice.train_fusion import figures, pick_threshold
 
     out = {}
     for t in TARGETS:
@@ -116,7 +116,7 @@ def export(out, nets, X, y, n_w, C, C_verify, threshold, report, classes) -> Non
 
     from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE
     from brave_sim.voice.fusion_embed import FEATURE_NAMES, META_FILE, NETS_FILE
-    from brave_sim.voice.train_fusion import fit_classifier
+    from research.voice.train_fusion import fit_classifier
 
     model = fit_classifier(X, y, n_w, C, C_verify)
     model.threshold = threshold
@@ -138,11 +138,11 @@ def export(out, nets, X, y, n_w, C, C_verify, threshold, report, classes) -> Non
 def main(argv=None) -> int:
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice._embed_cv import embed_out_of_fold
-    from brave_sim.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
     from brave_sim.voice.backends import MODELS_DIR
-    from brave_sim.voice.train_fusion import cross_validate, pick_threshold, sphinx_evidence
     from brave_sim.voice.vad import SileroVAD
+    from research.voice._embed_cv import embed_out_of_fold
+    from research.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
+    from research.voice.train_fusion import cross_validate, pick_threshold, sphinx_evidence
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--threads", type=int, default=1)

@@ -5,7 +5,7 @@ imagined left (T1) vs right (T2) fist, 16 Cyton channels at 125 Hz, causal 8-30 
 from 60 samples (0.48 s) after the cue; windows of 150 samples every 50. The full evaluation
 (LOSO, baselines on the same folds) is `brave eval`; this is the fast loop for choosing options.
 
-    python -m brave_sim.decode.cross_subject --members rf --align euclidean --augment mirror
+    python -m research.decoder.cross_subject --members rf --align euclidean --augment mirror
 """
 from __future__ import annotations
 

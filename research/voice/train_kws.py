@@ -1,6 +1,6 @@
 """Train the keyword spotter on the development clips, split by speaker, and export it.
 
-    python -m brave_sim.voice.train_kws [--data DIR] [--out brave_sim/voice/models] [--epochs N]
+    python -m research.voice.train_kws [--data DIR] [--out brave_sim/voice/models] [--epochs N]
 
 Real Speech Commands clips give the ten words they hold (and, from _unknown_, on and off,
 examples of speech that is not a command); espeak-ng renders every vocabulary word, with many
@@ -22,12 +22,12 @@ import numpy as np
 from brave_sim.hashing import file_sha256
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import default_cache_dir, espeak, read_wav
+from brave_sim.voice.backends import MODELS_DIR  # the shipped models: brave_sim/voice/models
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, noise_part, split_speakers
 from brave_sim.voice.features import CLIP_SAMPLES, fit_to_clip, log_mel
 from brave_sim.voice.vad import SileroVAD
 from brave_sim.voice.vocabulary import DEFAULT
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"
 ESPEAK_ACCENTS = ("en-us", "en-gb", "en-gb-scotland", "en-gb-x-rp", "en-gb-x-gbclan",
                   "en-gb-x-gbcwmd", "en-029", "en-us-nyc")
 ESPEAK_VARIANTS = ("", "m1", "m2", "m3", "m4", "m5", "m6", "m7", "f1", "f2", "f3", "f4", "f5",
@@ -196,7 +196,7 @@ def _spec_augment(x, rng: np.random.Generator):
 def _train_one(xtr, ytr, xva, yva, n_classes: int, copies: int, epochs: int, seed: int, width: int):
     import torch
 
-    from brave_sim.voice._kws_net import KeywordNet
+    from research.voice._kws_net import KeywordNet
 
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -238,7 +238,7 @@ def train(data: Path, out: Path, epochs: int = 40, copies: int = 10, seed: int =
     import torch
     from safetensors.torch import save_file
 
-    from brave_sim.voice._kws_net import KeywordEnsemble
+    from research.voice._kws_net import KeywordEnsemble
 
     torch.set_num_threads(threads)
     t0 = time.perf_counter()

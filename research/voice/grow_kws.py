@@ -1,6 +1,6 @@
 """Grow the shipped keyword-spotting ensemble with more seeds, then re-tune its threshold.
 
-    python -m brave_sim.voice.grow_kws --seeds 3 4 5 6 7 8 --out DIR [--model-dir brave_sim/voice/models]
+    python -m research.voice.grow_kws --seeds 3 4 5 6 7 8 --out DIR [--model-dir brave_sim/voice/models]
 
 It writes a candidate folder (`--out`, never the shipped one unless named): measure it with
 `benchmarks/bench_voice_backends.py --backends kws --model-dir DIR` before copying it over.
@@ -26,7 +26,7 @@ from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import default_cache_dir
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, load_split, tuning_pieces
 from brave_sim.voice.features import fit_to_clip, log_mel
-from brave_sim.voice.train_kws import MODELS_DIR
+from research.voice.train_kws import MODELS_DIR
 
 
 def validation_features(data: Path, split_path: Path):
@@ -64,8 +64,8 @@ def _net_weights(seed: int, cache: Path, data: Path, meta: dict):
     """One more ensemble member trained as the shipped ones were (cached by seed)."""
     from safetensors.torch import load_file, save_file
 
-    from brave_sim.voice._kws_net import KeywordNet
-    from brave_sim.voice.train_kws import _features, _train_one
+    from research.voice._kws_net import KeywordNet
+    from research.voice.train_kws import _features, _train_one
 
     path = cache / f"kws_net_seed{seed}.safetensors"
     width, classes = int(meta["width"]), meta["classes"]
@@ -84,7 +84,7 @@ def load_ensemble(model_dir: Path):
     """The shipped ensemble's nets, from kws.safetensors."""
     from safetensors.torch import load_file
 
-    from brave_sim.voice._kws_net import KeywordNet
+    from research.voice._kws_net import KeywordNet
 
     meta = json.loads((model_dir / "kws.json").read_text())
     state = load_file(str(model_dir / "kws.safetensors"))
@@ -104,7 +104,7 @@ def grow(seeds, model_dir: Path = MODELS_DIR, out: Path | None = None, data: Pat
     import torch
     from safetensors.torch import save_file
 
-    from brave_sim.voice._kws_net import KeywordEnsemble
+    from research.voice._kws_net import KeywordEnsemble
 
     torch.set_num_threads(threads)
     t0 = time.perf_counter()
@@ -133,7 +133,7 @@ def grow(seeds, model_dir: Path = MODELS_DIR, out: Path | None = None, data: Pat
                 "threshold_note": "lowest softmax threshold (0.01 steps) whose false accepts on the "
                 "validation speakers' real other speech and on validation noise (through the VAD, as "
                 "the recogniser runs) each stay <= 2%; never tuned on the test speakers",
-                "grown_by": "brave_sim.voice.grow_kws"})
+                "grown_by": "research.voice.grow_kws"})
     new.pop("threshold_tuned_in_training", None)
     new["sha256"] = {f: file_sha256(out / f) for f in ("kws.onnx", "kws.safetensors")}
     (out / "kws.json").write_text(json.dumps(new, indent=1) + "\n")

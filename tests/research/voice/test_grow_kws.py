@@ -4,16 +4,16 @@ import json
 import numpy as np
 
 from brave_sim.voice.backends import MODELS_DIR
-from brave_sim.voice.grow_kws import tune_threshold_on
+from research.voice.grow_kws import tune_threshold_on
 
 
 def test_shipped_onnx_is_the_mean_of_the_nets_in_safetensors():
     import torch
 
     from brave_sim.voice import KeywordSpotter
-    from brave_sim.voice._kws_net import KeywordEnsemble
     from brave_sim.voice.features import N_FRAMES, N_MELS
-    from brave_sim.voice.grow_kws import load_ensemble
+    from research.voice._kws_net import KeywordEnsemble
+    from research.voice.grow_kws import load_ensemble
 
     nets, meta = load_ensemble(MODELS_DIR)
     assert len(nets) == meta["n_nets"] == json.loads((MODELS_DIR / "kws.json").read_text())["n_nets"]

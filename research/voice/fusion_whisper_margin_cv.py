@@ -1,8 +1,8 @@
 """Round 7: fusion-whisper's threshold with a margin, set on a big non-test noise pool.
 
-    python -m brave_sim.voice.fusion_whisper_margin_cv                    # the out-of-fold table
-    python -m brave_sim.voice.fusion_whisper_margin_cv --export VARIANT   # write models/fusion_whisper/
-    python -m brave_sim.voice.fusion_whisper_margin_cv --espeak-pool --variants known_other known_other+espeak_train
+    python -m research.voice.fusion_whisper_margin_cv                    # the out-of-fold table
+    python -m research.voice.fusion_whisper_margin_cv --export VARIANT   # write models/fusion_whisper/
+    python -m research.voice.fusion_whisper_margin_cv --espeak-pool --variants known_other known_other+espeak_train
 
 Rules fixed by the lead before anything was run (docs/voice.md, round 7):
 - operating point: the lowest threshold whose pooled out-of-fold false accepts are <= 1 % on
@@ -78,7 +78,7 @@ def noise_table(ev: dict, classes, offset: int):
 
 def cross_validate_masked(X, y, clip, fold_of_clip, trainable, words, n_clips, C, C_verify):
     """train_fusion.cross_validate, but only clips with `trainable` True are ever fitted on."""
-    from brave_sim.voice.train_fusion import decisions, fit_classifier, fused_best
+    from research.voice.train_fusion import decisions, fit_classifier, fused_best
 
     n_w = len(words)
     cf, tr = fold_of_clip[clip], trainable[clip]
@@ -95,7 +95,7 @@ def cross_validate_masked(X, y, clip, fold_of_clip, trainable, words, n_clips, C
 def at_rule(bw, bp, folders, counted, target):
     """Threshold, accuracy and false accepts (rates and counts) at the lowest threshold with
     false accepts <= target on other speech and on the counted noise."""
-    from brave_sim.voice.train_fusion import figures, pick_threshold
+    from research.voice.train_fusion import figures, pick_threshold
 
     w = [bw[i] for i in counted]
     p, f = bp[counted], np.asarray(folders)[counted]
@@ -121,10 +121,10 @@ def build(threads: int = 1, espeak: bool = False):
     """Every input of the table: speech pool (round 6's), noise pool (and the espeak train-voice
     pool when asked), the combined clip arrays."""
     from brave_sim.paths import shared_data_dir
-    from brave_sim.voice._fusion_cv import CLASSES
-    from brave_sim.voice.fusion_embed_cv import speaker_fold_of_clips
-    from brave_sim.voice.fusion_whisper_cv import pool, restrict_top_k, whisper_evidence
-    from brave_sim.voice.noise_pool import make_segments, noise_evidence, val_noise_files
+    from research.voice._fusion_cv import CLASSES
+    from research.voice.fusion_embed_cv import speaker_fold_of_clips
+    from research.voice.fusion_whisper_cv import pool, restrict_top_k, whisper_evidence
+    from research.voice.noise_pool import make_segments, noise_evidence, val_noise_files
 
     rows, emb, kws, _sphinx, _nets = pool(threads)
     wev = [restrict_top_k(e, TOP_K) for e in whisper_evidence(rows, N_FRAMES, FROM_TOP_K, threads=threads)]
@@ -143,7 +143,7 @@ def build(threads: int = 1, espeak: bool = False):
     kind = ["speech"] * n_s + ["noise_pool"] * len(segments["audio"])
     fold = np.concatenate([fold_of_clip, np.asarray(segments["fold"])])
     if espeak:
-        from brave_sim.voice.espeak_pool import render_train_voices, voice_folds
+        from research.voice.espeak_pool import render_train_voices, voice_folds
 
         es = render_train_voices()
         eev = noise_evidence(es, N_FRAMES, TOP_K, threads=threads, prefix="espeak_train")
@@ -194,7 +194,7 @@ def run_variant(b: dict, extra, noise_train: bool, C: float, C_verify: float, es
     if (kind == "espeak").any():   # espeak train voices, scored out of fold at the <= 1 % threshold
         import warnings
 
-        from brave_sim.voice.train_fusion import figures
+        from research.voice.train_fusion import figures
 
         e = np.flatnonzero(kind == "espeak")
         with warnings.catch_warnings():   # no noise among the renders: its rate is NaN
@@ -246,9 +246,9 @@ def main(argv=None) -> int:
 
 def export(out: Path, r: dict, n_w: int, C, C_verify, threshold, report, variant: str) -> None:
     """Refit the variant's ranker + verifier on every trainable clip; threshold from its CV."""
-    from brave_sim.voice._fusion_cv import CLASSES
     from brave_sim.voice.fusion_whisper import META_FILE, input_hashes
-    from brave_sim.voice.train_fusion import fit_classifier
+    from research.voice._fusion_cv import CLASSES
+    from research.voice.train_fusion import fit_classifier
 
     fit = r["trainable"][r["clip"]]
     model = fit_classifier(r["X"][fit], r["y"][fit], n_w, C, C_verify)

@@ -60,8 +60,8 @@ def _training_features(data: Path, rows: dict, folds: dict[str, int], cache: Pat
     if path.exists():
         z = np.load(path, allow_pickle=False)
         return z["x"], z["y"], z["fold"]
-    from brave_sim.voice.train_kws import (ESPEAK_OTHER_WORDS, _Augmenter, espeak_voices, featurize,
-                                           render_espeak)
+    from research.voice.train_kws import (ESPEAK_OTHER_WORDS, _Augmenter, espeak_voices, featurize,
+                                          render_espeak)
     rng = np.random.default_rng(seed)
     vocab = set(DEFAULT.words)
     utts, labels, ufold = [], [], []
@@ -108,7 +108,7 @@ def fold_nets(data: Path, rows: dict, folds: dict[str, int], cache: Path, epochs
     import torch
     from safetensors.torch import load_file, save_file
 
-    from brave_sim.voice._kws_net import KeywordNet
+    from research.voice._kws_net import KeywordNet
 
     torch.set_num_threads(threads)
     clean = clean_features(rows)
@@ -130,7 +130,7 @@ def fold_nets(data: Path, rows: dict, folds: dict[str, int], cache: Path, epochs
             x, y, fold = feats
             keep = fold != k
             mine = row_fold == k
-            from brave_sim.voice.train_kws import _train_one
+            from research.voice.train_kws import _train_one
             yva = np.array([CLASSES.index(f if f in CLASSES else UNKNOWN) for f in np.asarray(rows["folder"])[mine]])
             net = _train_one(x[keep], y[keep], clean[mine], yva, len(CLASSES), copies, epochs, 10 + k, width)
             save_file({n: v.contiguous() for n, v in net.state_dict().items()}, str(path))

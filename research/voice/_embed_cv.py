@@ -51,7 +51,7 @@ def val_training_embeddings(rows: dict, val_speakers: set[str], noise, cache: Pa
                             seed: int, threads: int = 1):
     """Augmented embeddings (copies, m, windows, 96), labels and speakers of the validation
     speakers' real clips, made exactly as train_embed makes the train speakers' (cached)."""
-    from brave_sim.voice.train_embed import CLASSES, Augmenter
+    from research.voice.train_embed import CLASSES, Augmenter
 
     idx = [i for i, (f, s) in enumerate(zip(rows["folder"], rows["speaker"])) if f != SILENCE and s in val_speakers]
     utts = [rows["raw"][i] if rows["speech"][i] is None else rows["speech"][i] for i in idx]

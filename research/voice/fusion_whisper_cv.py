@@ -1,7 +1,7 @@
 """Does Whisper tiny.en's evidence lift fusion-embed's out-of-fold accuracy at 2 % false accepts?
 
-    python -m brave_sim.voice.fusion_whisper_cv [--n-frames 300 500] [--top-k 4]   # the out-of-fold table
-    python -m brave_sim.voice.fusion_whisper_cv --n-frames 500 --from-top-k 4 --top-k 1 --export [--out DIR]
+    python -m research.voice.fusion_whisper_cv [--n-frames 300 500] [--top-k 4]   # the out-of-fold table
+    python -m research.voice.fusion_whisper_cv --n-frames 500 --from-top-k 4 --top-k 1 --export [--out DIR]
         # the shipped `fusion-whisper` (k = 1 derived exactly from the cached top-4 run)
 
 Decided on non-test speakers only, on exactly fusion-embed's pool (`fusion_embed_cv`: the 68
@@ -107,11 +107,11 @@ def pool(threads: int = 1):
     """fusion-embed's out-of-fold pool: rows, embed and kws out-of-fold probabilities, sphinx evidence."""
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice._embed_cv import embed_out_of_fold
-    from brave_sim.voice._fusion_cv import fold_nets, heldout_utterances, speaker_folds
     from brave_sim.voice.backends import MODELS_DIR
-    from brave_sim.voice.train_fusion import sphinx_evidence
     from brave_sim.voice.vad import SileroVAD
+    from research.voice._embed_cv import embed_out_of_fold
+    from research.voice._fusion_cv import fold_nets, heldout_utterances, speaker_folds
+    from research.voice.train_fusion import sphinx_evidence
 
     data, cache = shared_data_dir() / "speech", default_cache_dir() / "fusion"
     rows = heldout_utterances(data, MODELS_DIR / "kws_split.json", SileroVAD())
@@ -126,8 +126,8 @@ def pool(threads: int = 1):
 def whisper_tables(rows, sphinx, kws, emb, wev, classes):
     """Candidate tables: fusion-embed's (embed+kws), whisper alone, embed+kws+whisper, embed+whisper;
     the clip index of each row and the candidate words."""
-    from brave_sim.voice.fusion_embed_cv import build_tables
     from brave_sim.voice.fusion_whisper import whisper_candidate_features
+    from research.voice.fusion_embed_cv import build_tables
 
     base, clip, words = build_tables(rows, sphinx, kws, emb, classes)
     scored = [i for i, ev in enumerate(sphinx) if ev is not None]
@@ -141,9 +141,9 @@ def whisper_tables(rows, sphinx, kws, emb, wev, classes):
 
 
 def main(argv=None) -> int:
-    from brave_sim.voice._fusion_cv import CLASSES
-    from brave_sim.voice.fusion_embed_cv import speaker_fold_of_clips, tradeoff
-    from brave_sim.voice.train_fusion import cross_validate, pick_threshold
+    from research.voice._fusion_cv import CLASSES
+    from research.voice.fusion_embed_cv import speaker_fold_of_clips, tradeoff
+    from research.voice.train_fusion import cross_validate, pick_threshold
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--threads", type=int, default=1)
@@ -204,7 +204,7 @@ def main(argv=None) -> int:
 def export(out: Path, X, y, n_w, C, C_verify, threshold, report, whisper_settings, classes, target_fa) -> None:
     from brave_sim.voice.fusion_embed import FEATURE_NAMES
     from brave_sim.voice.fusion_whisper import META_FILE, WHISPER_FEATURE_NAMES, input_hashes
-    from brave_sim.voice.train_fusion import fit_classifier
+    from research.voice.train_fusion import fit_classifier
 
     model = fit_classifier(X, y, n_w, C, C_verify)
     model.threshold = threshold

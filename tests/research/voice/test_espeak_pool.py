@@ -3,8 +3,8 @@ import numpy as np
 
 from brave_sim.voice.backends import MODELS_DIR
 from brave_sim.voice.dataset import load_split
-from brave_sim.voice.espeak_pool import render_train_voices, voice_folds
 from brave_sim.voice.vocabulary import DEFAULT
+from research.voice.espeak_pool import render_train_voices, voice_folds
 
 
 def test_renders_use_train_variants_only_and_label_other_words_unknown():

@@ -21,7 +21,7 @@ def render_train_voices(per_word: int = 8, other_words: int = 42, seed: int = 7)
     from brave_sim.voice._audio import espeak
     from brave_sim.voice.backends import MODELS_DIR
     from brave_sim.voice.dataset import load_split
-    from brave_sim.voice.train_kws import ESPEAK_OTHER_WORDS, voice_name
+    from research.voice.train_kws import ESPEAK_OTHER_WORDS, voice_name
 
     split = load_split(MODELS_DIR / "kws_split.json")
     variants, accents = split["espeak_variants"]["train"], split["espeak_accents"]

@@ -1,7 +1,7 @@
 """Train the `embed` head over Google's speech embedding, choose it on validation speakers, export.
 
-    python -m brave_sim.voice.train_embed --search           # compare heads on the validation speakers
-    python -m brave_sim.voice.train_embed [--kind mlp ...]   # train the pick, write models/embed/
+    python -m research.voice.train_embed --search           # compare heads on the validation speakers
+    python -m research.voice.train_embed [--kind mlp ...]   # train the pick, write models/embed/
 
 Data and split are the keyword spotter's (models/kws_split.json): the head learns ONLY from the
 train speakers' real clips (the ten Speech Commands words; `_unknown_`, `on`, `off` as speech that
@@ -27,11 +27,11 @@ from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import read_wav
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part, tuning_pieces
 from brave_sim.voice.embed import EMBED_DIR, META_FILE, WEIGHTS_FILE
-from brave_sim.voice.grow_kws import tune_threshold_on
 from brave_sim.voice.speech_embedding import UTTERANCE_SAMPLES, SpeechEmbedding, fit_to_length
-from brave_sim.voice.train_kws import ESPEAK_OTHER_WORDS, MODELS_DIR, render_espeak
 from brave_sim.voice.vad import SileroVAD
 from brave_sim.voice.vocabulary import DEFAULT
+from research.voice.grow_kws import tune_threshold_on
+from research.voice.train_kws import ESPEAK_OTHER_WORDS, MODELS_DIR, render_espeak
 
 CLASSES = sorted(DEFAULT.words) + [UNKNOWN, SILENCE]
 SPLIT_PATH = MODELS_DIR / "kws_split.json"
@@ -202,7 +202,7 @@ def fit_heads(x, y, kind: str, hidden: int, epochs: int, n_heads: int, seed: int
     """Train n_heads heads (seeds seed..) on the augmented copies; returns (mean, std, [arrays])."""
     import torch
 
-    from brave_sim.voice._embed_head import HEADS
+    from research.voice._embed_head import HEADS
 
     torch.set_num_threads(threads)
     copies, n, w, d = x.shape

@@ -2,7 +2,7 @@
 import numpy as np
 
 from brave_sim.voice.dataset import noise_part
-from brave_sim.voice.noise_pool import GAINS_DB, MIX_GAINS_DB, make_segments, val_noise_files
+from research.voice.noise_pool import GAINS_DB, MIX_GAINS_DB, make_segments, val_noise_files
 
 
 def test_only_validation_noise_files(speech_dir):
@@ -37,7 +37,7 @@ def test_segments_stay_within_their_fold_and_cover_offsets_gains_and_mixes(speec
 
 def test_clips_outside_the_training_folds_are_scored_but_never_fitted_on():
     """Round 7's variants without (b): the noise pool is scored out of fold, never learned from."""
-    from brave_sim.voice.fusion_whisper_margin_cv import cross_validate_masked
+    from research.voice.fusion_whisper_margin_cv import cross_validate_masked
 
     rng = np.random.default_rng(0)
     words, n_clips, n_f = ["up", "down", "stop"], 60, 4

@@ -1,6 +1,6 @@
 """Train the `fusion` back-end on the non-test speakers only, and export it.
 
-    python -m brave_sim.voice.train_fusion [--out brave_sim/voice/models/fusion] [--target-fa 0.02] [--only-cached]
+    python -m research.voice.train_fusion [--out brave_sim/voice/models/fusion] [--target-fa 0.02] [--only-cached]
 
 1. Five speaker-grouped folds over the 85 train+validation speakers; one keyword-spotting net per
    fold, trained on the other folds (`_fusion_cv.py`, cached): out-of-fold network outputs.
@@ -177,8 +177,8 @@ def export_network(nets, out: Path) -> str:
 
     import torch
 
-    from brave_sim.voice._kws_net import KeywordEnsemble
     from brave_sim.voice.features import log_mel
+    from research.voice._kws_net import KeywordEnsemble
 
     ensemble = KeywordEnsemble(nets).eval()
     warnings.filterwarnings("ignore", category=DeprecationWarning)
@@ -193,9 +193,9 @@ def export_network(nets, out: Path) -> str:
 def main(argv=None) -> int:
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
     from brave_sim.voice.backends import MODELS_DIR
     from brave_sim.voice.vad import SileroVAD
+    from research.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=FUSION_DIR)

@@ -130,7 +130,7 @@ class VoiceConfig(_Section):
     kind: Literal["simulated", "measured", "speech", "none"] = "simulated"
     #: measured: a voice_eval.json written by `brave voice-eval` (held-out speakers)
     eval_file: Optional[str] = None
-    #: measured: word durations (docs/results/voice/word_durations.py); unset: word_s for all
+    #: measured: word durations (research/voice/word_durations.py); unset: word_s for all
     durations_file: Optional[str] = None
     #: measured: the endpointer's hangover, speech offset to utterance end (added to latency)
     hangover_ms: float = Field(300.0, ge=0, le=5000)

@@ -84,7 +84,7 @@ class VoiceRates:
     """Per spoken word: the chance of each recognised word (None = nothing), and its duration.
 
     Built by `load_voice_rates` from a `brave voice-eval` voice_eval.json (its confusion matrix,
-    held-out speakers) and a word_durations.json (docs/results/voice/word_durations.py).
+    held-out speakers) and a word_durations.json (research/voice/word_durations.py).
     `measured` names the words the evaluation had real clips of; the others got `fallback`."""
 
     outcomes: dict          # word -> (tuple of recognised word or None, tuple of probabilities)

@@ -74,7 +74,7 @@ def embed_out_of_fold(data: Path, rows: dict, folds: dict[str, int], cache: Path
                       embed_cache: Path | None = None) -> np.ndarray:
     """(n_rows, classes) out-of-fold head probabilities; VAD-stopped rows are all `_silence_`;
     validation noise (no speaker, never trained on) gets the mean of the five fold heads."""
-    from brave_sim.voice import train_embed as te
+    from research.voice import train_embed as te
 
     path = cache / f"embed_oof_{_key(rows, repr(sorted(RECIPE.items())) + repr(sorted(folds.items())) + 'v1')}.npz"
     if path.exists():

@@ -131,7 +131,7 @@ def test_measured_voice_needs_an_existing_evaluation_file(tmp_path):
 
 def test_sweep_scenarios_use_the_measured_voice_rates():
     # Read as TOML, not loaded: sweep_replay names per-subject bundles that
-    # docs/results/study/make_replay_bundles.py builds into the git-ignored runs/ folder.
+    # research/study/make_replay_bundles.py builds into the git-ignored runs/ folder.
     import tomllib
 
     for name in ("sweep_ci", "sweep_simulated", "sweep_synthetic", "sweep_replay"):

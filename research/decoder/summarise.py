@@ -1,0 +1,100 @@
+"""Markdown tables of every docs/results/*/results.json (for docs/evaluation.md).
+
+Usage: .venv/bin/python -m research.decoder.summarise [RUN...]
+       .venv/bin/python -m research.decoder.summarise --paired RUN MODEL_A MODEL_B [--trial]
+       .venv/bin/python -m research.decoder.summarise --epochs RUN
+(--paired: per-subject window accuracy (--trial: trial-vote accuracy) of two models of one
+run, their mean difference, how many subjects each wins, and the Wilcoxon signed-rank p-value
+over subjects; --epochs: the epochs early stopping chose in each fold, per deep member)
+"""
+import json
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[2] / "docs" / "results"  # the runs' results.json
+ORDER = ("ensemble", "lstm", "cnn", "rf", "csp_lda", "ts_lr")
+
+
+def table(run: Path) -> str:
+    r = json.loads((run / "results.json").read_text())
+    head = (f"**{run.name}**: protocol {r['protocol']}, {r['n_folds']} folds, {len(r['subjects'])} subject(s), "
+            f"{r['n_trials']} trials, {r['n_windows']} windows of {r['window']} samples (step {r['step']}), "
+            f"band {r.get('band')}, align {r['align']}, ICA {r.get('arguments', {}).get('ica', False)}, "
+            f"model params {r.get('model_params') or 'defaults'}, wall {r.get('wall_seconds')} s")
+    rows = ["| model | accuracy | balanced acc. | kappa | trial vote | subject mean ± sd | 1-window p50 ms |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name in ORDER:
+        e = r["models"].get(name)
+        if e is None:
+            continue
+        if not e.get("available", True):
+            rows.append(f"| {name} | unavailable: {e['reason']} | | | | | |")
+            continue
+        lat = (e.get("single_window_latency") or {}).get("p50_ms")
+        lat_text = f"{lat:.2f}" if lat is not None else "–"
+        rows.append(f"| {name} | {e['accuracy']:.3f} | {e['balanced_accuracy']:.3f} | {e['kappa']:.3f} | "
+                    f"{e['trial_accuracy']:.3f} | {e['subject_accuracy_mean']:.3f} ± {e['subject_accuracy_std']:.3f} | "
+                    f"{lat_text} |")
+    return head + "\n\n" + "\n".join(rows) + "\n"
+
+
+def sweep_table(run: Path) -> str:
+    r = json.loads((run / "results.json").read_text())
+    sweep = r.get("sweep")
+    if not sweep:
+        return ""
+    windows = list(next(iter(sweep.values())).keys())
+    rows = ["| model | " + " | ".join(f"{int(w) / r['sfreq']:.2f} s" for w in windows) + " |",
+            "| --- |" + " --- |" * len(windows)]
+    for name, by_w in sweep.items():
+        rows.append(f"| {name} | " + " | ".join(f"{by_w[w]['accuracy']:.3f} ({by_w[w]['p50_ms']:.2f} ms)"
+                                                for w in windows) + " |")
+    return f"Window sweep of {run.name} (accuracy, single-window p50 latency):\n\n" + "\n".join(rows) + "\n"
+
+
+def paired(run: Path, a: str, b: str, key: str = "per_subject") -> str:
+    from scipy.stats import wilcoxon
+
+    r = json.loads((run / "results.json").read_text())
+    sa, sb = r["models"][a][key], r["models"][b][key]
+    subjects = sorted(sa)
+    d = [sa[s] - sb[s] for s in subjects]
+    p = wilcoxon([sa[s] for s in subjects], [sb[s] for s in subjects]).pvalue
+    wins, losses = sum(x > 0 for x in d), sum(x < 0 for x in d)
+    reach = sum(sa[s] >= 0.7 for s in subjects)
+    what = "trial-vote accuracy" if key == "per_subject_trial" else "window accuracy"
+    return (f"{run.name}: {a} - {b} per subject {sum(d) / len(d):+.4f} ({what}), "
+            f"{a} better on {wins}, worse on {losses} of {len(d)} subjects, Wilcoxon p = {p:.3f}; "
+            f"{reach} subjects reach >= 0.70 with {a}")
+
+
+def chosen_epochs(run: Path) -> str:
+    """Per fold: the best validation epoch / epochs run of each deep member's final fit, and
+    the best epochs of its stacking-fold fits (all chosen on training subjects only)."""
+    r = json.loads((run / "results.json").read_text())
+    lines = [f"{run.name}: epochs chosen by early stopping (final fit best/run; stacking folds best)"]
+    for row in r["models"]["ensemble"]["per_fold"]:
+        t = row.get("training") or {}
+        parts = []
+        for name, rep in (t.get("final") or {}).items():
+            oof = [o["best_epoch"] for o in (t.get("out_of_fold") or {}).get(name, [])]
+            parts.append(f"{name} {rep['best_epoch']}/{rep['epochs_run']} "
+                         f"(val {rep.get('val_by', '-')} x{len(rep.get('val_units', []))}; folds {oof})")
+        lines.append(f"  {row['fold'][:40]}: " + "; ".join(parts))
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["--paired"]:
+        key = "per_subject_trial" if "--trial" in sys.argv[5:] else "per_subject"
+        print(paired(HERE / sys.argv[2], sys.argv[3], sys.argv[4], key))
+        raise SystemExit(0)
+    if sys.argv[1:2] == ["--epochs"]:
+        print(chosen_epochs(HERE / sys.argv[2]))
+        raise SystemExit(0)
+    runs = [HERE / a for a in sys.argv[1:]] or sorted(p.parent for p in HERE.glob("*/results.json"))
+    for run in runs:
+        print(table(run))
+        s = sweep_table(run)
+        if s:
+            print(s)

@@ -1,0 +1,1 @@
+"""Round 4 analyses: smoothing against threshold, where voice-alone time goes."""

@@ -1,0 +1,1 @@
+"""Round 4b analysis: nudges repeated before the previous one could be seen landed."""

@@ -20,13 +20,12 @@ import numpy as np
 
 def replay(decoder, raw, event_map: dict[str, str], filters: dict, chunk: int = 5) -> dict:
     """Decisions on one recording; returns per-cue (truth, decision at window fill) and latencies."""
-    from brave_sim.eeg.filters import StreamingFilter
+    from brave_sim.eeg.filters import StreamingFilter, filter_options
     from brave_sim.interfaces import Chunk
 
     sfreq = raw.info["sfreq"]
     data = raw.get_data() * 1e6
-    filt = StreamingFilter(sfreq, data.shape[0], band=tuple(filters["band"]), order=filters["order"],
-                           notch=filters["notch"])
+    filt = StreamingFilter(sfreq, data.shape[0], **filter_options(filters))
     ann = raw.annotations
     first = raw.first_samp / sfreq
     cues = [(float(o - first + decoder.window / sfreq), event_map[d])

@@ -200,7 +200,7 @@ def main():
     import torch
 
     from brave_sim.decode.online import OnlineDecoder
-    from brave_sim.eeg.filters import StreamingFilter
+    from brave_sim.eeg.filters import StreamingFilter, filter_options
     from brave_sim.eeg.synthetic import EEGGenerator, make_cohort
 
     torch.set_num_threads(1)
@@ -229,8 +229,7 @@ def main():
         intents = intent_schedule(args.minutes, seed, sfreq)
         gen = EEGGenerator(cohort[s], seed=seed, sfreq=sfreq)
         raw = np.concatenate([gen.generate(intents[i:i + 4096]) for i in range(0, intents.size, 4096)], 1)
-        sf = StreamingFilter(sfreq, raw.shape[0], band=tuple(filt["band"]), order=int(filt["order"]),
-                             notch=filt["notch"])
+        sf = StreamingFilter(sfreq, raw.shape[0], **filter_options(filt))
         filtered = sf.process(raw)
         for variant in args.variants.split(","):
             adaptation, options, confirm = parse_variant(variant)

@@ -12,7 +12,7 @@ import numpy as np
 
 from brave_sim.clock import SimClock
 from brave_sim.decode.online import OnlineDecoder
-from brave_sim.eeg.filters import StreamingFilter
+from brave_sim.eeg.filters import StreamingFilter, filter_options
 from brave_sim.eeg.synthetic import SyntheticEEG, make_cohort
 from brave_sim.interfaces import Chunk
 
@@ -33,7 +33,7 @@ def main():
     clock = SimClock()
     params = make_cohort(args.subject + 1, args.cohort_seed)[args.subject]
     src = SyntheticEEG(params, clock, seed=11, chunk=8)
-    filt = StreamingFilter(125.0, 16, band=tuple(f["band"]), order=f["order"], notch=f["notch"])
+    filt = StreamingFilter(125.0, 16, **filter_options(f))
     rng = np.random.default_rng(0)
     labels = rng.permutation(np.resize(["left", "right"], args.blocks))
     bins = {}

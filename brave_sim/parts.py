@@ -1,0 +1,205 @@
+"""The parts a scenario names, built by small factories: arm, EEG source and filter, decoder, voice.
+
+Parts built by others are imported lazily, and a missing one is a BraveError naming it, so a
+build without (say) MuJoCo still runs the scenarios that do not need it. brave_sim.loop wires
+what these return into one tick.
+"""
+from __future__ import annotations
+
+import copy
+import functools
+import importlib
+from pathlib import Path
+
+import numpy as np
+
+from brave_sim.clock import Clock
+from brave_sim.control import JointLimits
+from brave_sim.errors import BraveError
+from brave_sim.scenario import Scenario, eeg_files
+from brave_sim.sim.decoder_model import SimulatedDecoder, default_confusion
+from brave_sim.sim.voice_model import MeasuredVoiceChannel, SimulatedVoiceChannel, load_voice_rates
+
+
+def _need(module: str, what: str):
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name and module.startswith(exc.name):
+            raise BraveError(f"{what} is not available in this build ({module} is missing).") from None
+        raise
+
+
+def make_backend(kind: str, scenario: Scenario, seed: int, port: str | None = None,
+                 clock: Clock | None = None, shadow: bool = True):
+    """The arm: the MuJoCo twin ("sim") or the real arm over serial ("serial").
+
+    The serial arm gets a shadow twin of the same scene (unless `shadow=False`): it receives
+    every command too, so the recording and the video show the commanded arm in 3D, and the
+    user model plans its grasp on the twin's object."""
+    if kind == "sim":
+        mod = _need("brave_sim.backends.mujoco_backend", "the MuJoCo back-end")
+        return mod.MujocoBackend(object=scenario.task.object, seed=seed,
+                                 physics_dt=scenario.task.physics_dt,
+                                 time_limit=scenario.task.timeout_s + 1.0)
+    if kind == "serial":
+        if not port:
+            raise BraveError("--backend serial needs --port (e.g. /dev/ttyACM0).")
+        mod = _need("brave_sim.backends.serial_backend", "the serial back-end")
+        twin = make_backend("sim", scenario, seed) if shadow else None
+        try:
+            return mod.SerialBackend(port=port, clock=clock, shadow=twin)
+        except BaseException:
+            if twin is not None:
+                twin.close()
+            raise
+    raise BraveError(f"unknown back-end {kind!r} (sim or serial).")
+
+
+def make_eeg_source(scenario: Scenario, clock: Clock, seed: int):
+    """The EEG source the scenario names, or None for `source = "none"`."""
+    spec = scenario.eeg.source
+    if spec == "none":
+        return None
+    files = eeg_files(spec)
+    if files:
+        spec = spec.split(":", 1)[0] + ":" + ",".join(str(scenario.resolve(f)) for f in files)
+    mod = _need("brave_sim.eeg.sources", "the EEG sources")
+    options = {}
+    if spec == "synthetic" and scenario.eeg.cohort_seed is not None:
+        synthetic = _need("brave_sim.eeg.synthetic", "the synthetic EEG cohort")
+        options["params"] = synthetic.cohort_member(scenario.eeg.subject, scenario.eeg.cohort_seed)
+    return mod.make_source(spec, clock=clock, seed=seed, subject=scenario.eeg.subject, **options)
+
+
+def filter_settings(scenario: Scenario, decoder=None) -> dict:
+    """Band, notch and order of the streaming filter: a bundle's own (what it was trained on,
+    from its manifest) unless `decoder.bundle_filters = false`, else the scenario's eeg keys."""
+    manifest = getattr(decoder, "manifest", None) or {}
+    filters = manifest.get("filters") if scenario.decoder.bundle_filters else None
+    if filters:
+        return _need("brave_sim.eeg.filters", "the streaming EEG filters").filter_options(filters)
+    return {"band": tuple(scenario.eeg.band), "notch": scenario.eeg.notch}
+
+
+def make_filter(scenario: Scenario, source, decoder=None):
+    if source is None or not scenario.eeg.filter:
+        return None
+    mod = _need("brave_sim.eeg.filters", "the streaming EEG filters")
+    return mod.StreamingFilter(source.info.sfreq, len(source.info.ch_names),
+                               **filter_settings(scenario, decoder))
+
+
+def make_decoder(scenario: Scenario, rng: np.random.Generator):
+    cfg = scenario.decoder
+    if cfg.kind == "simulated":
+        confusion = (np.asarray(cfg.confusion, float) if cfg.confusion is not None
+                     else default_confusion(cfg.accuracy))
+        return SimulatedDecoder(confusion, latency_s=cfg.latency_ms / 1000.0, rng=rng)
+    mod = _need("brave_sim.decode.online", "the online decoder")
+    options = {"decision_rate_hz": scenario.control.decision_rate_hz}
+    if cfg.threshold > 0:
+        options["threshold"] = cfg.threshold
+    if cfg.hysteresis is not None:
+        options["hysteresis"] = cfg.hysteresis
+    if cfg.adapt:
+        options["adaptation"] = cfg.adaptation
+    if cfg.smoothing_s > 0:  # evidence accumulation before the threshold (default off)
+        options.update(smoothing_s=cfg.smoothing_s, smoothing_kind=cfg.smoothing_kind)
+    try:
+        return _fresh_decoder(mod.OnlineDecoder, scenario.resolve(cfg.bundle), options)
+    except ValueError as exc:
+        raise BraveError(f"decoder bundle {cfg.bundle}: {exc}.") from None
+
+
+#: Decoders loaded from bundles in this process, by (path, manifest mtime, options): loading and
+#: verifying a bundle takes about a second, an episode of a sweep should not pay it every time.
+_BUNDLE_CACHE: dict = {}
+
+
+def _fresh_decoder(cls, path: Path, options: dict):
+    """A decoder in its initial state: a copy of one loaded before (the fitted model and the
+    ONNX session are shared, they are only read), with its own adaptable weights and buffers."""
+    path = Path(path).resolve()
+    manifest = path / "manifest.json"
+    key = (str(path), manifest.stat().st_mtime_ns if manifest.exists() else None,
+           tuple(sorted(options.items())))
+    loaded = _BUNDLE_CACHE.get(key)
+    if loaded is None:
+        loaded = cls.from_bundle(path, **options)
+        _BUNDLE_CACHE.clear()  # one bundle at a time is what runs in a process
+        _BUNDLE_CACHE[key] = loaded
+    decoder = copy.copy(loaded)
+    for name in ("meta_W", "meta_b"):  # the online-adaptation state, changed in place
+        value = getattr(loaded, name, None)
+        if value is not None:
+            setattr(decoder, name, value.copy())
+    decoder.reset()
+    return decoder
+
+
+def decoder_name(decoder, scenario: Scenario | None = None) -> str:
+    """How summaries name the decoder: the model says so itself; a bundle by its path."""
+    name = getattr(decoder, "name", None)
+    if name:
+        return str(name)
+    if scenario is not None and scenario.decoder.kind == "bundle":
+        return f"bundle {scenario.decoder.bundle} ({type(decoder).__name__})"
+    return type(decoder).__name__
+
+
+def make_voice(scenario: Scenario, rng: np.random.Generator, clock: Clock | None = None,
+               seed: int = 0):
+    cfg = scenario.voice
+    if cfg.kind == "none":
+        return None
+    if cfg.kind == "simulated":
+        return SimulatedVoiceChannel(accuracy=cfg.accuracy, rejection_rate=cfg.rejection_rate,
+                                     latency_s=cfg.latency_ms / 1000.0, word_s=cfg.word_s, rng=rng)
+    if cfg.kind == "measured":
+        try:
+            rates = _voice_rates(str(scenario.resolve(cfg.eval_file)),
+                                 str(scenario.resolve(cfg.durations_file)) if cfg.durations_file else None,
+                                 cfg.hangover_ms / 1000.0, cfg.word_s)
+        except (OSError, ValueError, KeyError) as exc:
+            raise BraveError(f"voice.eval_file {cfg.eval_file} is not a usable voice evaluation ({exc}).") from None
+        return MeasuredVoiceChannel(rates, rng=rng)
+    mod = _need("brave_sim.voice.channel", "the speech voice channel")
+    options = dict(cfg.options)
+    options.setdefault("seed", seed)
+    try:
+        return mod.SpeechVoiceChannel(clock=clock, **options)
+    except TypeError as exc:
+        raise BraveError(f"voice.options do not fit the speech channel ({exc}).") from None
+
+
+@functools.lru_cache(maxsize=8)
+def _voice_rates(eval_file: str, durations_file: str | None, hangover_s: float, word_s: float):
+    """Read a voice evaluation once per process (a sweep runs many episodes on one file)."""
+    return load_voice_rates(eval_file, durations_file, hangover_s=hangover_s, default_word_s=word_s)
+
+
+def joint_limits_for(backend) -> JointLimits:
+    """Ranges and servo speeds of the arm behind `backend` (the twin's, else the defaults)."""
+    limits = JointLimits.default()
+    physics = getattr(backend, "physics", None)
+    if physics is not None and hasattr(physics, "ctrl_ranges"):
+        ranges = np.asarray(physics.ctrl_ranges(), float)
+        limits = limits.with_ranges(ranges[:, 0], ranges[:, 1])
+    try:
+        from brave_sim.sim.physics import MAX_SPEED_RAD_S
+    except ImportError:
+        return limits
+    speeds = np.asarray(list(MAX_SPEED_RAD_S.values()) if isinstance(MAX_SPEED_RAD_S, dict)
+                        else MAX_SPEED_RAD_S, float)
+    return limits.with_velocity(np.resize(speeds, 7))
+
+
+def grasp_plan_for(backend, scenario: Scenario, seed: int) -> tuple[dict, object]:
+    """The targets the user aims for; on a real arm they come from a twin of the same scene."""
+    kin = _need("brave_sim.sim.kinematics", "the twin's grasp planner")
+    physics = getattr(backend, "physics", None)
+    if physics is not None:
+        return kin.grasp_plan(physics), None
+    twin = make_backend("sim", scenario, seed)
+    return kin.grasp_plan(twin.physics), twin

@@ -20,11 +20,12 @@ import numpy as np
 from brave_sim.clock import Clock, SimClock, WallClock
 from brave_sim.control import MODES, HITLController, TrajectorySmoother
 from brave_sim.errors import BraveError
-from brave_sim.interfaces import ACTION_OF_CLASS, Chunk, Decision, IntentDriven
+from brave_sim.interfaces import ACTION_OF_CLASS, Decision
 from brave_sim.parts import (_BUNDLE_CACHE, _fresh_decoder, _need, decoder_name,  # noqa: F401 - re-exported
                              filter_settings, grasp_plan_for, joint_limits_for, make_backend,
                              make_decoder, make_eeg_source, make_filter, make_voice)
-from brave_sim.record import EventLog, RerunRecorder
+from brave_sim.eeg.pipeline import EEGHistory, EEGPipeline
+from brave_sim.record import EventLog, RerunRecorder, jsonable
 from brave_sim.report import percentiles_ms, write_summary
 from brave_sim.scenario import Scenario, check_files
 from brave_sim.sim.user import NAME as USER_NAME
@@ -90,15 +91,13 @@ class _Episode:
         self.source = make_eeg_source(sc, self.clock, self.seed)
         if self.source is not None:
             self.parts.append(self.source)
-        self._intent_source = self.source is not None and isinstance(self.source, IntentDriven)
         self.decoder = make_decoder(sc, self.rng_decoder)
-        self.filter = make_filter(sc, self.source, self.decoder)
-        self._eeg_bad: dict = {}  # the faults of the last chunk; non-empty: decisions are idle
+        filt = make_filter(sc, self.source, self.decoder)
         self._adapt = sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
+        history = None
         if self._adapt:
-            self._history = _EEGHistory(len(self.source.info.ch_names),
-                                        int(getattr(self.decoder, "window", 150)),
-                                        int(3 * self.source.info.sfreq))
+            history = EEGHistory(len(self.source.info.ch_names), int(getattr(self.decoder, "window", 150)),
+                                 int(3 * self.source.info.sfreq))
         self.voice = make_voice(sc, self.rng_voice, self.clock, self.seed)
         self.user = SimulatedUser(self.plan, self.voice if self.voice is not None else _Mute(),
                                   UserSettings(**sc.user.model_dump(),
@@ -131,6 +130,8 @@ class _Episode:
             render = _need("brave_sim.sim.render", "the twin renderer")
             self.frames = render.FrameRecorder(physics, sc.record.width, sc.record.height,
                                                int(round(sc.record.video_fps)))
+        self.eeg = EEGPipeline(self.source, filt, self.decoder, self.events, self.recorder,
+                               sc.record.eeg, history)
         self.events.log({"event": "start", "t": 0.0, "scenario": sc.name, "seed": self.seed,
                          "backend": self.backend_kind, "decoder": decoder_name(self.decoder, self.sc),
                          "user": USER_NAME, "plan": self.plan})
@@ -139,7 +140,7 @@ class _Episode:
     def run(self) -> dict:
         wall0 = time.perf_counter()
         self.stats = dict(decisions=0, correct=0, latencies=[], commands=0, t=0.0, intents=[], by_intent={},
-                          time_to_grasp=None, status={}, error=None, eeg_faults={},
+                          time_to_grasp=None, status={}, error=None,
                           fault_decisions=0, adaptations=0)
         try:
             self._setup()
@@ -206,7 +207,7 @@ class _Episode:
                 # on wall time a late tick skips missed decisions instead of bursting them
                 next_decision = (next_decision + decision_dt if t - next_decision < decision_dt
                                  else t + decision_dt)
-                self._eeg(t)  # every sample since the last decision, as one chunk
+                self.eeg.read(t)  # every sample since the last decision, as one chunk
                 intent = self._user(t, state, decision, intent)
                 decision = self._decide(t, intent)
                 if decision is not None:
@@ -242,7 +243,7 @@ class _Episode:
             if not state.ok:  # a short drop-out (e.g. a serial reconnect) is logged, a long one fails
                 if fault_since is None:
                     fault_since = t
-                    self.events.log({"event": "arm_fault", "t": t, "flags": _jsonable(state.flags)})
+                    self.events.log({"event": "arm_fault", "t": t, "flags": jsonable(state.flags)})
                 elif t - fault_since >= FAULT_TOLERANCE_S:
                     raise RuntimeError(f"the arm reported a fault for {FAULT_TOLERANCE_S} s: {state.flags}")
             elif fault_since is not None:
@@ -253,37 +254,6 @@ class _Episode:
             if self._task_over(t + dt):
                 break
         st["t"] = self.clock.now() if self.clock.realtime else (tick + 1) * dt
-
-    def _eeg(self, t: float) -> None:
-        """Read, check, filter and pass on every sample since the last decision.
-
-        A chunk with faults (stalled stream, railed or flat electrodes, a gap...) still goes to
-        the decoder, and it is logged and counted; until a clean chunk arrives every decision
-        is idle, so bad data never moves the arm."""
-        if self.source is None:
-            return
-        chunk = self.source.read()
-        faults = dict(chunk.faults or {})
-        for kind in faults:
-            self.stats["eeg_faults"][kind] = self.stats["eeg_faults"].get(kind, 0) + 1
-        if set(faults) != set(self._eeg_bad):
-            if faults:
-                self.events.log({"event": "eeg_fault", "t": t, "faults": _jsonable(faults)})
-            else:
-                self.events.log({"event": "eeg_ok", "t": t})
-        self._eeg_bad = faults
-        filtered = chunk
-        if self.filter is not None and chunk.n_samples:
-            filtered = Chunk(np.asarray(self.filter.process(chunk.data), np.float32),
-                             chunk.timestamps, chunk.faults)
-        self.decoder.push(filtered)
-        if self._adapt and filtered.n_samples:
-            self._history.add(filtered.data)
-        if chunk.n_samples == 0:
-            return
-        if self.recorder is not None and self.sc.record.eeg:
-            self.recorder.eeg("raw", chunk.data, chunk.timestamps)
-            self.recorder.eeg("filtered", filtered.data, filtered.timestamps)
 
     def _command(self, command, t: float) -> None:
         self.stats["commands"] += 1
@@ -310,7 +280,7 @@ class _Episode:
         decoded = correction["decoded"]
         partial = "accepted" in inspect.signature(self.decoder.adapt).parameters
         label = decoded if correction["accepted"] or partial else _OPPOSITE.get(decoded)
-        window = self._history.window_of(decoded)
+        window = self.eeg.window_of(decoded)
         if label is None or window is None:
             return
         ica = getattr(self.decoder, "ica_matrix", None)
@@ -340,8 +310,7 @@ class _Episode:
             self.events.log({"event": "intent", "t": t, "intent": new, "phase": self.user.phase})
         if hasattr(self.decoder, "observe_intent"):
             self.decoder.observe_intent(new, t)
-        if self._intent_source:
-            self.source.set_intent(new)
+        self.eeg.follow_intent(new)
         return new
 
     def _decide(self, t: float, intent: str) -> Decision | None:
@@ -355,14 +324,13 @@ class _Episode:
             decision = Decision(decision.t, "idle", ACTION_OF_CLASS["idle"], decision.confidence,
                                 decision.probabilities, decision.latency_s)
         st = self.stats
-        bad_eeg = bool(self._eeg_bad)
+        bad_eeg = bool(self.eeg.bad)
         if bad_eeg:  # bad data decides nothing: the arm holds until the EEG is clean again
             st["fault_decisions"] += 1
             if decision.label != "idle":
                 decision = Decision(decision.t, "idle", ACTION_OF_CLASS["idle"], 0.0,
                                     decision.probabilities, decision.latency_s)
-        if self._adapt:
-            self._history.mark(decision.label)
+        self.eeg.mark(decision.label)
         st["decisions"] += 1
         st["correct"] += int(decision.label == intent)
         hits = st["by_intent"].setdefault(intent, [0, 0])
@@ -372,7 +340,7 @@ class _Episode:
         event = {"event": "decision", "t": t, "label": decision.label, "intent": intent,
                  "confidence": round(decision.confidence, 3), "mode": self.controller.mode}
         if bad_eeg:
-            event["eeg_fault"] = sorted(self._eeg_bad)
+            event["eeg_fault"] = sorted(self.eeg.bad)
         self.events.log(event)
         if self.recorder is not None:
             self.recorder.decision(t, decision, intent)
@@ -406,9 +374,9 @@ class _Episode:
         st["status"] = status
         if status.get("success") and st["time_to_grasp"] is None:
             st["time_to_grasp"] = t
-            self.events.log({"event": "task_success", "t": t, **_jsonable(status)})
+            self.events.log({"event": "task_success", "t": t, **jsonable(status)})
         if status.get("failed"):
-            self.events.log({"event": "task_failed", "t": t, **_jsonable(status)})
+            self.events.log({"event": "task_failed", "t": t, **jsonable(status)})
             return True
         if st["time_to_grasp"] is None:
             return t >= self.sc.task.timeout_s - 1e-9
@@ -458,7 +426,7 @@ class _Episode:
             "rejections": sum(1 for c in corrections if not c.accepted),
             "confirmations": sum(1 for c in corrections if c.accepted),
             "stops": self.events.count("stop"),
-            "eeg_faults": dict(st["eeg_faults"]),
+            "eeg_faults": dict(self.eeg.fault_counts),
             "fault_decisions": st["fault_decisions"],
             "adaptations": st["adaptations"],
             "shadow_twin": self.backend_kind != "sim" and getattr(self.backend, "shadow", None) is not None,
@@ -470,7 +438,7 @@ class _Episode:
         stats = getattr(self.backend, "stats", None)
         if callable(stats):
             try:
-                summary["arm_link"] = _jsonable(stats())
+                summary["arm_link"] = jsonable(stats())
             except Exception as exc:  # noqa: BLE001 - figures of a broken link are not worth a crash
                 summary["arm_link"] = {"error": f"{type(exc).__name__}: {exc}"}
         self.events.log({"event": "end", "t": sim_time, "success": summary["success"],
@@ -513,43 +481,6 @@ class _Episode:
 
 
 _OPPOSITE = {"left": "right", "right": "left"}
-
-
-class _EEGHistory:
-    """The last few seconds of filtered EEG, and where each decision's window ended in it, so
-    a correction heard a second later finds the window of the decision it judges."""
-
-    def __init__(self, n_channels: int, window: int, keep: int):
-        self.window = window
-        self._data = np.zeros((n_channels, window + keep), np.float32)
-        self._n = 0  # samples seen in all
-        self._marks: list[tuple[str, int]] = []
-
-    def add(self, data: np.ndarray) -> None:
-        n, size = data.shape[1], self._data.shape[1]
-        if n >= size:
-            self._data[:] = data[:, -size:]
-        else:
-            self._data = np.roll(self._data, -n, axis=1)
-            self._data[:, -n:] = data
-        self._n += n
-
-    def mark(self, label: str) -> None:
-        self._marks.append((label, self._n))
-        if len(self._marks) > 64:
-            del self._marks[:32]
-
-    def window_of(self, label: str) -> np.ndarray | None:
-        """The window that ended at the latest decision for `label` (None: not held any more)."""
-        for decided, end in reversed(self._marks):
-            if decided == label:
-                back = self._n - end  # samples that came after it
-                size = self._data.shape[1]
-                if end < self.window or back + self.window > size:
-                    return None
-                stop = size - back
-                return self._data[:, stop - self.window:stop].astype(float)
-        return None
 
 
 class _Mute:
@@ -597,7 +528,3 @@ def hitl_accuracy(outcomes: list, intents: list, ka: float, kh: float) -> dict:
 
 def _num(value):
     return None if value is None else round(float(value), 6)
-
-
-def _jsonable(status: dict) -> dict:
-    return {str(k): (v.item() if isinstance(v, np.generic) else v) for k, v in (status or {}).items()}

@@ -28,6 +28,11 @@ def _plain(value):
     return str(value)
 
 
+def jsonable(mapping: dict | None) -> dict:
+    """A status or fault dict with its numpy scalars as plain numbers, for the event log."""
+    return {str(k): (v.item() if isinstance(v, np.generic) else v) for k, v in (mapping or {}).items()}
+
+
 class EventLog:
     """Append-only JSON-lines log; keeps the events in memory too (for the summary)."""
 

@@ -24,6 +24,7 @@ from brave_sim.interfaces import ACTION_OF_CLASS, Decision
 from brave_sim.parts import (_BUNDLE_CACHE, _fresh_decoder, _need, decoder_name,  # noqa: F401 - re-exported
                              filter_settings, grasp_plan_for, joint_limits_for, make_backend,
                              make_decoder, make_eeg_source, make_filter, make_voice)
+from brave_sim.decision import DecisionStage
 from brave_sim.eeg.pipeline import EEGHistory, EEGPipeline
 from brave_sim.record import EventLog, RerunRecorder, jsonable
 from brave_sim.report import percentiles_ms, write_summary
@@ -132,6 +133,9 @@ class _Episode:
                                                int(round(sc.record.video_fps)))
         self.eeg = EEGPipeline(self.source, filt, self.decoder, self.events, self.recorder,
                                sc.record.eeg, history)
+        self.decisions = DecisionStage(self.decoder, self.eeg, self.events, self.recorder,
+                                       simulated=sc.decoder.kind == "simulated",
+                                       threshold=sc.decoder.threshold, adapting=self._adapt)
         self.events.log({"event": "start", "t": 0.0, "scenario": sc.name, "seed": self.seed,
                          "backend": self.backend_kind, "decoder": decoder_name(self.decoder, self.sc),
                          "user": USER_NAME, "plan": self.plan})
@@ -139,9 +143,7 @@ class _Episode:
     # ------------------------------------------------------------ the loop
     def run(self) -> dict:
         wall0 = time.perf_counter()
-        self.stats = dict(decisions=0, correct=0, latencies=[], commands=0, t=0.0, intents=[], by_intent={},
-                          time_to_grasp=None, status={}, error=None,
-                          fault_decisions=0, adaptations=0)
+        self.stats = dict(commands=0, t=0.0, intents=[], time_to_grasp=None, status={}, error=None)
         try:
             self._setup()
         except BaseException:
@@ -209,7 +211,7 @@ class _Episode:
                                  else t + decision_dt)
                 self.eeg.read(t)  # every sample since the last decision, as one chunk
                 intent = self._user(t, state, decision, intent)
-                decision = self._decide(t, intent)
+                decision = self.decisions.decide(t, intent, self.controller.mode)
                 if decision is not None:
                     self.controller.step(decision)
                     self.stats["intents"].append(intent)
@@ -265,35 +267,7 @@ class _Episode:
             self.events.log(event)
             if self.recorder is not None:
                 self.recorder.text(t, "control/events", f"{event['event']}: {command.word}")
-            if event["event"] == "correction" and self._adapt:
-                self._adapt_to(event, t)
-
-    def _adapt_to(self, correction: dict, t: float) -> None:
-        """Hand the window behind the judged decision to the decoder, labelled by the user.
-
-        A decoder whose adapt() takes `accepted` gets the decoded label and the verdict (a "no"
-        is the partial label "not this class": the user also rejects movements begun while it
-        wanted rest); an older one gets the decoded label for a "yes" and the other direction
-        for a "no"."""
-        import inspect
-
-        decoded = correction["decoded"]
-        partial = "accepted" in inspect.signature(self.decoder.adapt).parameters
-        label = decoded if correction["accepted"] or partial else _OPPOSITE.get(decoded)
-        window = self.eeg.window_of(decoded)
-        if label is None or window is None:
-            return
-        ica = getattr(self.decoder, "ica_matrix", None)
-        if ica is not None:
-            window = np.asarray(ica, float) @ window
-        if partial:
-            updated = bool(self.decoder.adapt(window.astype(np.float32), label,
-                                              accepted=bool(correction["accepted"])))
-        else:
-            updated = bool(self.decoder.adapt(window.astype(np.float32), label))
-        self.stats["adaptations"] += int(updated)
-        self.events.log({"event": "adapt", "t": t, "decoded": decoded, "label": label,
-                         "accepted": correction["accepted"], "updated": updated})
+        self.decisions.learn_from(event, t)
 
     def _user(self, t: float, state, decision, intent: str) -> str:
         physics = getattr(self.backend, "physics", None)
@@ -308,43 +282,9 @@ class _Episode:
         self.user.events.clear()
         if new != intent:
             self.events.log({"event": "intent", "t": t, "intent": new, "phase": self.user.phase})
-        if hasattr(self.decoder, "observe_intent"):
-            self.decoder.observe_intent(new, t)
+        self.decisions.observe_intent(new, t)
         self.eeg.follow_intent(new)
         return new
-
-    def _decide(self, t: float, intent: str) -> Decision | None:
-        started = time.perf_counter()
-        decision = self.decoder.decide(t)
-        elapsed = time.perf_counter() - started
-        if decision is None:
-            return None
-        if (self.sc.decoder.kind == "simulated" and decision.label != "idle"
-                and decision.confidence < self.sc.decoder.threshold):
-            decision = Decision(decision.t, "idle", ACTION_OF_CLASS["idle"], decision.confidence,
-                                decision.probabilities, decision.latency_s)
-        st = self.stats
-        bad_eeg = bool(self.eeg.bad)
-        if bad_eeg:  # bad data decides nothing: the arm holds until the EEG is clean again
-            st["fault_decisions"] += 1
-            if decision.label != "idle":
-                decision = Decision(decision.t, "idle", ACTION_OF_CLASS["idle"], 0.0,
-                                    decision.probabilities, decision.latency_s)
-        self.eeg.mark(decision.label)
-        st["decisions"] += 1
-        st["correct"] += int(decision.label == intent)
-        hits = st["by_intent"].setdefault(intent, [0, 0])
-        hits[0] += int(decision.label == intent)
-        hits[1] += 1
-        st["latencies"].append(elapsed)
-        event = {"event": "decision", "t": t, "label": decision.label, "intent": intent,
-                 "confidence": round(decision.confidence, 3), "mode": self.controller.mode}
-        if bad_eeg:
-            event["eeg_fault"] = sorted(self.eeg.bad)
-        self.events.log(event)
-        if self.recorder is not None:
-            self.recorder.decision(t, decision, intent)
-        return decision
 
     def _log_arm(self, t: float, targets: np.ndarray, state) -> None:
         event = {"event": "arm", "t": t, "positions": np.round(state.positions, 5).tolist(),
@@ -384,7 +324,7 @@ class _Episode:
 
     # ------------------------------------------------------------ wrap-up
     def _finish(self, wall0: float) -> dict:
-        st, sc = self.stats, self.sc
+        st, sc, dec = self.stats, self.sc, self.decisions
         wall = time.perf_counter() - wall0
         setup = st.get("setup_s", wall)
         loop_wall = wall - setup
@@ -403,14 +343,14 @@ class _Episode:
             "setup_s": round(setup, 4),
             # CPU seconds of this process in the loop: what one core gives on a shared machine
             "loop_cpu_s": round(time.process_time() - st["cpu0"], 4) if "cpu0" in st else None,
-            "decisions": st["decisions"],
-            "online_accuracy": (round(st["correct"] / st["decisions"], 6) if st["decisions"] else None),
+            "decisions": dec.decisions,
+            "online_accuracy": (round(dec.correct / dec.decisions, 6) if dec.decisions else None),
             # per intent: how often the decoder said what the user imagined, and how often
             "online_accuracy_by_intent": {k: {"accuracy": round(h / n, 6), "decisions": n}
-                                          for k, (h, n) in sorted(st["by_intent"].items())},
+                                          for k, (h, n) in sorted(dec.by_intent.items())},
             **hitl_accuracy(getattr(getattr(self, "controller", None), "outcomes", []),
                             st["intents"], sc.control.ka, sc.control.kh),
-            "latency_ms": percentiles_ms(st["latencies"]),
+            "latency_ms": percentiles_ms(dec.latencies),
             "backend": self.backend_kind,
             "seed": self.seed,
             "decoder": decoder_name(self.decoder, self.sc) if hasattr(self, "decoder") else sc.decoder.kind,
@@ -427,8 +367,8 @@ class _Episode:
             "confirmations": sum(1 for c in corrections if c.accepted),
             "stops": self.events.count("stop"),
             "eeg_faults": dict(self.eeg.fault_counts),
-            "fault_decisions": st["fault_decisions"],
-            "adaptations": st["adaptations"],
+            "fault_decisions": dec.fault_decisions,
+            "adaptations": dec.adaptations,
             "shadow_twin": self.backend_kind != "sim" and getattr(self.backend, "shadow", None) is not None,
             "lifted_height": _num(status.get("lifted_height")),
             "held_s": _num(status.get("held_s")),
@@ -480,7 +420,6 @@ class _Episode:
         self.events.close()
 
 
-_OPPOSITE = {"left": "right", "right": "left"}
 
 
 class _Mute:

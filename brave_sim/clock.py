@@ -57,3 +57,23 @@ class WallClock(Clock):
         delay = t - self.now()
         if delay > 0:
             time.sleep(delay)
+
+
+class Every:
+    """A rate slower than the tick's: `due(t)` is True on the first tick at or after each
+    multiple of `period` (checked once per tick). `skip_missed`: a tick late by a whole period
+    (wall time) restarts the count from it instead of bursting the missed ones."""
+
+    def __init__(self, period: float, skip_missed: bool = False):
+        self.period, self.skip_missed = period, skip_missed
+        self.next = 0.0
+
+    def due(self, t: float) -> bool:
+        if t + 1e-9 < self.next:
+            return False
+        if self.skip_missed and not t - self.next < self.period:
+            self.next = t + self.period
+        else:
+            self.next = self.next + self.period
+        return True
+

@@ -1,13 +1,20 @@
 """The closed loop: one tick wires EEG -> decoder -> HITL law -> ruckig -> arm -> user.
 
-    source.read ─▶ filter ─▶ decoder.push ─(15 Hz)─▶ decide ─▶ controller.step ─┐
-    voice.poll ─▶ controller.handle ─────────────────────────────────────────────┤
-    user.act (intent, words) ◀─ Observation ◀─ backend.read ◀─ advance ◀─ command ◀─ ruckig
+    eeg_in.read ─▶ decoder.push ─(15 Hz)─▶ decisions.decide ─▶ control.step ─┐
+    voice_in.poll ─▶ control.handle ──────────────────────────────────────────┤
+    task.user_turn (intent, words) ◀─ arm.read ◀─ arm.command ◀─ control.command (ruckig)
+    recording.after_move, arm.check, task.over
 
+Each stage lives with the part it drives: eeg_in brave_sim.eeg.pipeline (source, quality,
+filter, adaptation buffer), decisions brave_sim.decision, voice_in brave_sim.voice.stage,
+control brave_sim.control.stage (HITL law + ruckig), arm brave_sim.backends.stage (fault
+tolerance, making safe), task brave_sim.sim.task_stage (the user model, the grasp's outcome),
+recording brave_sim.record.EpisodeRecording; the summary is brave_sim.report.episode_summary.
 A Clock drives it: SimClock (as fast as the machine goes, repeatable for a seed) unless a
 live part (serial arm, LSL or BrainFlow EEG) needs wall time. Every part is picked by the
-scenario through a small factory; parts built by others are imported lazily, and a missing
-one is a BraveError. `run_episode` holds no global state, so a sweep can call it repeatedly.
+scenario through a small factory (brave_sim.parts); parts built by others are imported lazily,
+and a missing one is a BraveError. `run_episode` holds no global state, so a sweep can call it
+repeatedly.
 """
 from __future__ import annotations
 
@@ -17,24 +24,23 @@ from typing import Callable
 
 import numpy as np
 
-from brave_sim.clock import Clock, SimClock, WallClock
-from brave_sim.control import MODES, HITLController, TrajectorySmoother
-from brave_sim.errors import BraveError
-from brave_sim.interfaces import ACTION_OF_CLASS, Decision
-from brave_sim.parts import (_BUNDLE_CACHE, _fresh_decoder, _need, decoder_name,  # noqa: F401 - re-exported
-                             filter_settings, grasp_plan_for, joint_limits_for, make_backend,
-                             make_decoder, make_eeg_source, make_filter, make_voice)
+from brave_sim.backends.stage import FAULT_TOLERANCE_S, ArmStage  # noqa: F401 - re-exported
+from brave_sim.clock import Clock, Every, SimClock, WallClock
+from brave_sim.control.stage import ControlStage
 from brave_sim.decision import DecisionStage
-from brave_sim.eeg.pipeline import EEGHistory, EEGPipeline
-from brave_sim.record import EventLog, RerunRecorder, jsonable
-from brave_sim.report import percentiles_ms, write_summary
+from brave_sim.eeg.pipeline import EEGPipeline
+from brave_sim.errors import BraveError
+from brave_sim.interfaces import Decision
+from brave_sim.parts import (_BUNDLE_CACHE, _fresh_decoder, _need, filter_settings,  # noqa: F401 - re-exported
+                             decoder_name, grasp_plan_for, joint_limits_for, make_backend, make_controller,
+                             make_decoder, make_eeg_source, make_filter, make_frames, make_recorder,
+                             make_user, make_voice)
+from brave_sim.record import EpisodeRecording, EventLog
+from brave_sim.report import episode_summary, hitl_accuracy, nudge_summary, write_summary  # noqa: F401
 from brave_sim.scenario import Scenario, check_files
+from brave_sim.sim.task_stage import TaskStage
 from brave_sim.sim.user import NAME as USER_NAME
-from brave_sim.sim.user import Observation, SimulatedUser, UserSettings
-
-
-#: How long the arm may report `ok=False` before the run counts as failed (s).
-FAULT_TOLERANCE_S = 0.5
+from brave_sim.voice.stage import VoiceStage
 
 
 class RunFailed(BraveError):
@@ -78,15 +84,18 @@ class _Episode:
         self.recorder = None
         self.frames = None
         self.backend = None
+        self.t = 0.0  # the time of the tick running (where a failure happened)
+        self.error: str | None = None
 
     # ------------------------------------------------------------ set-up
     def _setup(self) -> None:
+        """Build every part the scenario names, then the stages of the tick around them."""
         sc = self.sc
         live_eeg = sc.eeg.source.split(":", 1)[0] in ("lsl", "brainflow")
         self.clock: Clock = WallClock() if (self.backend_kind == "serial" or live_eeg) else SimClock()
         self.backend = make_backend(self.backend_kind, sc, self.seed, self.port, self.clock)
-        self.limits = joint_limits_for(self.backend)
-        self.plan, twin = grasp_plan_for(self.backend, sc, self.seed)
+        limits = joint_limits_for(self.backend)
+        plan, twin = grasp_plan_for(self.backend, sc, self.seed)
         if twin is not None:
             twin.close()
         self.source = make_eeg_source(sc, self.clock, self.seed)
@@ -94,63 +103,40 @@ class _Episode:
             self.parts.append(self.source)
         self.decoder = make_decoder(sc, self.rng_decoder)
         filt = make_filter(sc, self.source, self.decoder)
-        self._adapt = sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
-        history = None
-        if self._adapt:
-            history = EEGHistory(len(self.source.info.ch_names), int(getattr(self.decoder, "window", 150)),
-                                 int(3 * self.source.info.sfreq))
+        adapting = sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
         self.voice = make_voice(sc, self.rng_voice, self.clock, self.seed)
-        self.user = SimulatedUser(self.plan, self.voice if self.voice is not None else _Mute(),
-                                  UserSettings(**sc.user.model_dump(),
-                                               drive_speed_rad_s=sc.control.ka * sc.control.decision_rate_hz,
-                                               nudge_step_rad=sc.control.kh,
-                                               # a changing step: judged from what the arm shows
-                                               step_from_arm=sc.control.nudge_halving,
-                                               word_s=sc.voice.word_s),
-                                  self.rng_user)
-        start = self.backend.read().positions
-        self.controller = HITLController(sc.control.ka, sc.control.kh, self.limits, start,
-                                         mode=sc.control.initial_mode, word_s=sc.voice.word_s,
-                                         # what a calibration would measure of the user
-                                         reaction_s=sc.user.reaction_delay_s,
-                                         nudge_halving=sc.control.nudge_halving,
-                                         nudge_min=sc.control.nudge_min,
-                                         nudge_reset_s=sc.control.nudge_reset_s,
-                                         nudge_reset_on_mode=sc.control.nudge_reset_on_mode,
-                                         nudge_growth=sc.control.nudge_growth,
-                                         nudge_reset_on_pose=sc.control.nudge_reset_on_pose)
-        self.smoother = TrajectorySmoother(self.limits, sc.control.control_period_s, start)
-        if self.out is not None and sc.record.rerun:
-            names = self.source.info.ch_names if self.source is not None else ()
-            self.recorder = RerunRecorder(self.out / "recording.rrd", names,
-                                          recording_id=f"{sc.name}-seed{self.seed}")
-        if self.out is not None and self.video:
-            physics = getattr(self.backend, "physics", None)
-            if physics is None:
-                raise BraveError("--video needs the simulated back-end (there is no twin to film).")
-            render = _need("brave_sim.sim.render", "the twin renderer")
-            self.frames = render.FrameRecorder(physics, sc.record.width, sc.record.height,
-                                               int(round(sc.record.video_fps)))
-        self.eeg = EEGPipeline(self.source, filt, self.decoder, self.events, self.recorder,
-                               sc.record.eeg, history)
-        self.decisions = DecisionStage(self.decoder, self.eeg, self.events, self.recorder,
-                                       simulated=sc.decoder.kind == "simulated",
-                                       threshold=sc.decoder.threshold, adapting=self._adapt)
-        self.events.log({"event": "start", "t": 0.0, "scenario": sc.name, "seed": self.seed,
-                         "backend": self.backend_kind, "decoder": decoder_name(self.decoder, self.sc),
-                         "user": USER_NAME, "plan": self.plan})
+        user = make_user(sc, plan, self.voice, self.rng_user)
+        controller, smoother = make_controller(sc, limits, self.backend.read().positions)
+        self.recorder = make_recorder(sc, self.out, self.source, self.seed)
+        self.frames = make_frames(sc, self.out, self.backend, self.video)
+
+        ev, rec = self.events, self.recorder
+        self.eeg_in = EEGPipeline(self.source, filt, self.decoder, ev, rec, sc.record.eeg, adapting)
+        self.decisions = DecisionStage(self.decoder, self.eeg_in, ev, rec, adapting=adapting,
+                                       simulated=sc.decoder.kind == "simulated", threshold=sc.decoder.threshold)
+        self.voice_in = VoiceStage(self.voice, ev)
+        self.control = ControlStage(controller, smoother, ev, rec)
+        self.arm = ArmStage(self.backend, ev)
+        self.task = TaskStage(user, self.backend, ev, sc.task.timeout_s, sc.task.linger_s)
+        self.recording = EpisodeRecording(ev, rec, self.frames, arm_rate_hz=sc.record.arm_rate_hz,
+                                          arm_events_hz=sc.record.arm_events_hz,
+                                          video_fps=sc.record.video_fps, shadow=self.backend_kind != "sim")
+        self.decisions_due = Every(1.0 / sc.control.decision_rate_hz, skip_missed=True)
+        ev.log({"event": "start", "t": 0.0, "scenario": sc.name, "seed": self.seed,
+                "backend": self.backend_kind, "decoder": decoder_name(self.decoder, self.sc),
+                "user": USER_NAME, "plan": plan})
 
     # ------------------------------------------------------------ the loop
     def run(self) -> dict:
         wall0 = time.perf_counter()
-        self.stats = dict(commands=0, t=0.0, intents=[], time_to_grasp=None, status={}, error=None)
+        self.setup_s = self.cpu0 = None
         try:
             self._setup()
         except BaseException:
             self._teardown()
             raise
-        self.stats["setup_s"] = time.perf_counter() - wall0
-        self.stats["cpu0"] = time.process_time()
+        self.setup_s = time.perf_counter() - wall0
+        self.cpu0 = time.process_time()
         try:
             self._loop()
         except KeyboardInterrupt:
@@ -163,225 +149,74 @@ class _Episode:
             self._fail(text)
             self._finish(wall0)
             where = f"; see {self.out / 'events.jsonl'}" if self.out is not None else ""
-            raise RunFailed(f"the run failed at t={self.stats['t']:.2f} s ({text}){where}.") from exc
+            raise RunFailed(f"the run failed at t={self.t:.2f} s ({text}){where}.") from exc
         return self._finish(wall0)
 
     def _fail(self, message) -> None:
-        self.stats["error"] = str(message)
-        self.events.log({"event": "error", "t": self.stats["t"], "message": str(message)})
+        self.error = str(message)
+        self.events.log({"event": "error", "t": self.t, "message": str(message)})
         if self.backend is not None:
-            try:
-                self.backend.safe()
-                self.events.log({"event": "safe", "t": self.stats["t"]})
-            except Exception as exc:  # noqa: BLE001 - already failing; keep the first error
-                self.events.log({"event": "safe_failed", "t": self.stats["t"], "message": str(exc)})
+            self.arm.make_safe(self.t)
 
     def _loop(self) -> None:
-        sc, st = self.sc, self.stats
-        dt = sc.control.control_period_s
-        decision_dt = 1.0 / sc.control.decision_rate_hz
-        arm_dt = 1.0 / sc.record.arm_rate_hz
-        arm_event_dt = 1.0 / sc.record.arm_events_hz if sc.record.arm_events_hz > 0 else None
-        next_arm_event = 0.0
-        frame_dt = 1.0 / sc.record.video_fps
-        timeout = sc.task.timeout_s
-        next_decision, next_arm, next_frame = 0.0, 0.0, 0.0
-        intent, mode, stopped = "idle", self.controller.mode, False
-        decision: Decision | None = None
-        state = self.backend.read()
+        dt, timeout, clock = self.sc.control.control_period_s, self.sc.task.timeout_s, self.clock
         n_ticks = int(round(timeout / dt))  # timeout_s is a hard limit, lingering included
-        if self.clock.realtime:
+        if clock.realtime:
             n_ticks = 10 * n_ticks + 1000  # wall time: the clock, not the count, ends the run
-        fault_since: float | None = None
-        link_events = hasattr(self.backend, "pop_events")
         progress_every = max(1, int(round(0.5 / dt)))
-        if self.recorder is not None:
-            self.recorder.mode(0.0, mode, MODES.index(mode))
+        self.decision: Decision | None = None
+        self.state = self.arm.backend.read()
+        self.recording.follow_mode(0.0, self.control.mode, False, self.control.mode_index)
         for tick in range(n_ticks):
-            t = tick * dt if not self.clock.realtime else self.clock.now()
-            if self.clock.realtime and t >= timeout:
+            t = tick * dt if not clock.realtime else clock.now()
+            if clock.realtime and t >= timeout:
                 break
-            st["t"] = t
-            if self.voice is not None:
-                for command in self.voice.poll(t):
-                    self._command(command, t)
-            if t + 1e-9 >= next_decision:
-                # on wall time a late tick skips missed decisions instead of bursting them
-                next_decision = (next_decision + decision_dt if t - next_decision < decision_dt
-                                 else t + decision_dt)
-                self.eeg.read(t)  # every sample since the last decision, as one chunk
-                intent = self._user(t, state, decision, intent)
-                decision = self.decisions.decide(t, intent, self.controller.mode)
-                if decision is not None:
-                    self.controller.step(decision)
-                    self.stats["intents"].append(intent)
-            if self.controller.mode != mode or self.controller.stopped != stopped:
-                mode, stopped = self.controller.mode, self.controller.stopped
-                if self.recorder is not None:
-                    self.recorder.mode(t, mode + (" (stopped)" if stopped else ""), MODES.index(mode))
-            targets = self.controller.targets
-            smoothed = self.smoother.update(targets)
-            self.backend.command(smoothed)
-            self.backend.advance(dt)
-            if self.clock.realtime:
-                self.clock.sleep_until(t + dt)
-            else:
-                self.clock.advance(dt)
-            state = self.backend.read()
-            if link_events:
-                for event in self.backend.pop_events():  # disconnects, watchdog, NACKs
-                    self.events.log(event)
-            if self.recorder is not None:
-                self.recorder.joints(t + dt, targets, smoothed, state.positions)
-                if t + 1e-9 >= next_arm:
-                    next_arm += arm_dt
-                    self._record_arm(t + dt)
-            if arm_event_dt is not None and t + 1e-9 >= next_arm_event:
-                next_arm_event += arm_event_dt
-                self._log_arm(t + dt, targets, state)
-            if self.frames is not None and t + 1e-9 >= next_frame:
-                next_frame += frame_dt
-                self.frames.capture()
-            if not state.ok:  # a short drop-out (e.g. a serial reconnect) is logged, a long one fails
-                if fault_since is None:
-                    fault_since = t
-                    self.events.log({"event": "arm_fault", "t": t, "flags": jsonable(state.flags)})
-                elif t - fault_since >= FAULT_TOLERANCE_S:
-                    raise RuntimeError(f"the arm reported a fault for {FAULT_TOLERANCE_S} s: {state.flags}")
-            elif fault_since is not None:
-                fault_since = None
-                self.events.log({"event": "arm_ok", "t": t})
+            self.t = t
+            self._tick(t, dt)
             if tick % progress_every == 0 and self.on_progress is not None:
                 self.on_progress(t + dt, timeout)
-            if self._task_over(t + dt):
+            if self.task.over(t + dt):
                 break
-        st["t"] = self.clock.now() if self.clock.realtime else (tick + 1) * dt
+        self.t = clock.now() if clock.realtime else (tick + 1) * dt
 
-    def _command(self, command, t: float) -> None:
-        self.stats["commands"] += 1
-        event = self.controller.handle(command, hold=self.smoother.position)
-        self.events.log({"event": "voice", "t": t, "kind": command.kind, "value": command.value,
-                         "word": command.word, "confidence": round(command.confidence, 3)})
-        if event is not None:
-            event = dict(event, t=t)
-            self.events.log(event)
-            if self.recorder is not None:
-                self.recorder.text(t, "control/events", f"{event['event']}: {command.word}")
-        self.decisions.learn_from(event, t)
-
-    def _user(self, t: float, state, decision, intent: str) -> str:
-        physics = getattr(self.backend, "physics", None)
-        grasped = bool(physics.object_grasped()) if physics is not None else False
-        self.user.observe(Observation(t, state.positions.copy(), self.controller.mode,
-                                      self.controller.stopped, grasped,
-                                      decision.label if decision is not None else "idle",
-                                      state.velocities.copy()))
-        new = self.user.act(t)
-        for event in self.user.events:
-            self.events.log(event)
-        self.user.events.clear()
-        if new != intent:
-            self.events.log({"event": "intent", "t": t, "intent": new, "phase": self.user.phase})
-        self.decisions.observe_intent(new, t)
-        self.eeg.follow_intent(new)
-        return new
-
-    def _log_arm(self, t: float, targets: np.ndarray, state) -> None:
-        event = {"event": "arm", "t": t, "positions": np.round(state.positions, 5).tolist(),
-                 "targets": np.round(targets, 5).tolist()}
-        physics = getattr(self.backend, "physics", None)
-        if physics is not None:
-            event["grasped"] = bool(physics.object_grasped())
-            event["object_height"] = round(float(physics.object_height()), 5)
-            if self.backend_kind != "sim":
-                event["shadow"] = True  # grasped / object_height: the shadow twin's, not seen
-        self.events.log(event)
-
-    def _record_arm(self, t: float) -> None:
-        physics = getattr(self.backend, "physics", None)
-        if physics is None:
-            return
-        self.recorder.arm(t, physics.body_poses(), physics.geom_shapes())
-        self.recorder.object_height(t, physics.object_height())
-
-    def _task_over(self, t: float) -> bool:
-        st = self.stats
-        if hasattr(self.backend, "task_status"):
-            status = self.backend.task_status()
-        else:  # a real arm cannot see the object: the user's plan being done is the outcome
-            status = {"success": self.user.done, "failed": False,
-                      "reason": "user plan completed (no object sensing)" if self.user.done else ""}
-        st["status"] = status
-        if status.get("success") and st["time_to_grasp"] is None:
-            st["time_to_grasp"] = t
-            self.events.log({"event": "task_success", "t": t, **jsonable(status)})
-        if status.get("failed"):
-            self.events.log({"event": "task_failed", "t": t, **jsonable(status)})
-            return True
-        if st["time_to_grasp"] is None:
-            return t >= self.sc.task.timeout_s - 1e-9
-        return t >= st["time_to_grasp"] + self.sc.task.linger_s - 1e-9
+    def _tick(self, t: float, dt: float) -> None:
+        """One control period, in the order of the diagram at the top of this module."""
+        for command in self.voice_in.poll(t):  # a word: the HITL law answers it at once
+            answer = self.control.handle(command, t)
+            self.voice_in.log(command, t)
+            self.control.log(answer, command)
+            self.decisions.learn_from(answer, t)  # a "yes"/"no" labels the judged decision's window
+        if self.decisions_due.due(t):
+            self.eeg_in.read(t)  # every sample since the last decision, as one chunk
+            intent = self.task.user_turn(t, self.state, self.decision, self.control.mode, self.control.stopped)
+            self.decisions.observe_intent(intent, t)  # the simulated decoder decides from it (a model)
+            self.eeg_in.follow_intent(intent)  # a synthetic source imagines it (a model)
+            self.decision = self.decisions.decide(t, intent, self.control.mode)
+            if self.decision is not None:
+                self.control.step(self.decision, intent)
+        self.recording.follow_mode(t, self.control.mode, self.control.stopped, self.control.mode_index)
+        targets, smoothed = self.control.command()
+        self.arm.command(smoothed, dt)
+        if self.clock.realtime:
+            self.clock.sleep_until(t + dt)
+        else:
+            self.clock.advance(dt)
+        self.state = self.arm.read()
+        self.recording.after_move(t, dt, targets, smoothed, self.state, self.arm.physics)
+        self.arm.check(self.state, t)
 
     # ------------------------------------------------------------ wrap-up
     def _finish(self, wall0: float) -> dict:
-        st, sc, dec = self.stats, self.sc, self.decisions
         wall = time.perf_counter() - wall0
-        setup = st.get("setup_s", wall)
-        loop_wall = wall - setup
-        status = st.get("status") or {}
-        sim_time = round(float(st["t"]), 6)
-        corrections = getattr(getattr(self, "controller", None), "corrections", [])
-        summary = {
-            "scenario": sc.name,
-            "success": bool(status.get("success", False)) and st["error"] is None,
-            "reason": status.get("reason") or ("timeout" if st["error"] is None else "error"),
-            "time_to_grasp_s": None if st["time_to_grasp"] is None else round(st["time_to_grasp"], 6),
-            "sim_time_s": sim_time,
-            "wall_time_s": round(wall, 4),
-            # the loop's own speed; set-up (loading a bundle, building the twin) is `setup_s`
-            "realtime_factor": (round(sim_time / loop_wall, 3) if loop_wall > 0 else None),
-            "setup_s": round(setup, 4),
-            # CPU seconds of this process in the loop: what one core gives on a shared machine
-            "loop_cpu_s": round(time.process_time() - st["cpu0"], 4) if "cpu0" in st else None,
-            "decisions": dec.decisions,
-            "online_accuracy": (round(dec.correct / dec.decisions, 6) if dec.decisions else None),
-            # per intent: how often the decoder said what the user imagined, and how often
-            "online_accuracy_by_intent": {k: {"accuracy": round(h / n, 6), "decisions": n}
-                                          for k, (h, n) in sorted(dec.by_intent.items())},
-            **hitl_accuracy(getattr(getattr(self, "controller", None), "outcomes", []),
-                            st["intents"], sc.control.ka, sc.control.kh),
-            "latency_ms": percentiles_ms(dec.latencies),
-            "backend": self.backend_kind,
-            "seed": self.seed,
-            "decoder": decoder_name(self.decoder, self.sc) if hasattr(self, "decoder") else sc.decoder.kind,
-            "voice": getattr(getattr(self, "voice", None), "name", sc.voice.kind),
-            "user": USER_NAME,
-            "eeg_source": sc.eeg.source,
-            "ka": sc.control.ka,
-            "kh": sc.control.kh,
-            "voice_commands": st["commands"],
-            **nudge_summary(getattr(getattr(self, "controller", None), "nudge_log", []),
-                            sc.control.kh, sc.control.nudge_halving),
-            "mode_switches": self.events.count("mode"),
-            "rejections": sum(1 for c in corrections if not c.accepted),
-            "confirmations": sum(1 for c in corrections if c.accepted),
-            "stops": self.events.count("stop"),
-            "eeg_faults": dict(self.eeg.fault_counts),
-            "fault_decisions": dec.fault_decisions,
-            "adaptations": dec.adaptations,
-            "shadow_twin": self.backend_kind != "sim" and getattr(self.backend, "shadow", None) is not None,
-            "lifted_height": _num(status.get("lifted_height")),
-            "held_s": _num(status.get("held_s")),
-            "user_phase": self.user.phase if hasattr(self, "user") else None,
-            "error": st["error"],
-        }
-        stats = getattr(self.backend, "stats", None)
-        if callable(stats):
-            try:
-                summary["arm_link"] = jsonable(stats())
-            except Exception as exc:  # noqa: BLE001 - figures of a broken link are not worth a crash
-                summary["arm_link"] = {"error": f"{type(exc).__name__}: {exc}"}
-        self.events.log({"event": "end", "t": sim_time, "success": summary["success"],
+        summary = episode_summary(
+            self.sc, seed=self.seed, backend_kind=self.backend_kind, backend=self.backend,
+            decoder_name=decoder_name(self.decoder, self.sc),
+            voice_name=getattr(self.voice, "name", self.sc.voice.kind), user_name=USER_NAME,
+            user_phase=self.task.user.phase, eeg=self.eeg_in, decisions=self.decisions, voice=self.voice_in,
+            control=self.control, task=self.task, events=self.events, sim_time=self.t, error=self.error,
+            wall_s=wall, setup_s=wall if self.setup_s is None else self.setup_s,
+            loop_cpu_s=None if self.cpu0 is None else time.process_time() - self.cpu0)
+        self.events.log({"event": "end", "t": summary["sim_time_s"], "success": summary["success"],
                          "reason": summary["reason"]})
         if self.out is not None and self.frames is not None and self.frames.frames:
             try:
@@ -418,52 +253,3 @@ class _Episode:
                 pass
             self.backend = None
         self.events.close()
-
-
-
-
-class _Mute:
-    """Voice channel for `voice.kind = "none"`: words go nowhere."""
-
-    def say(self, word: str, t: float) -> float:
-        return t
-
-
-def nudge_summary(nudge_log: list, kh: float, halving: bool) -> dict:
-    """The voice steps used (what step halving changed): count, median and smallest step."""
-    if not halving:
-        return {}
-    steps = [row[3] for row in nudge_log]
-    return {"nudge_halving": True, "nudges": len(steps),
-            "nudges_halved": sum(1 for s in steps if s < kh - 1e-12),
-            "nudge_step_median": round(float(np.median(steps)), 6) if steps else None,
-            "nudge_step_min": round(float(min(steps)), 6) if steps else None}
-
-
-def hitl_accuracy(outcomes: list, intents: list, ka: float, kh: float) -> dict:
-    """Accuracy of what the arm finally did, HITL corrections counted (docs/study.md).
-
-    Per decision the user wanted the nudge direction when a nudge was applied, else its intent;
-    what was executed is sign(K_a*a + K_h*H) with cancelled (rejected or vetoed) steps at a = 0.
-    `accuracy_with_hitl`: executed == wanted over every decision; `executed_accuracy`: the
-    decoded label == the intent over the decisions that were not cancelled. With K_a = 0 no
-    decoded action is executed, so there is nothing a correction could change: None."""
-    n = min(len(outcomes), len(intents))
-    if n == 0 or ka == 0:
-        return {"accuracy_with_hitl": None, "executed_accuracy": None, "cancelled_decisions": 0}
-    with_hitl = kept = kept_right = cancelled = 0
-    for (t, label, action, h, was_cancelled), intent in zip(outcomes[:n], intents[:n]):
-        wanted = int(np.sign(h)) if h else ACTION_OF_CLASS.get(intent, 0)
-        executed = int(np.sign(round(ka * action + kh * h, 12)))
-        with_hitl += int(executed == wanted)
-        cancelled += int(was_cancelled)
-        if not was_cancelled:
-            kept += 1
-            kept_right += int(label == intent)
-    return {"accuracy_with_hitl": round(with_hitl / n, 6),
-            "executed_accuracy": round(kept_right / kept, 6) if kept else None,
-            "cancelled_decisions": cancelled}
-
-
-def _num(value):
-    return None if value is None else round(float(value), 6)

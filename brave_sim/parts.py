@@ -203,3 +203,59 @@ def grasp_plan_for(backend, scenario: Scenario, seed: int) -> tuple[dict, object
         return kin.grasp_plan(physics), None
     twin = make_backend("sim", scenario, seed)
     return kin.grasp_plan(twin.physics), twin
+
+
+def make_user(scenario: Scenario, plan: dict, voice, rng: np.random.Generator):
+    """The simulated user (a model) aiming for `plan`, speaking into `voice` (None: nowhere)."""
+    from brave_sim.sim.user import SimulatedUser, UserSettings
+    from brave_sim.voice.stage import Mute
+
+    sc = scenario
+    return SimulatedUser(plan, voice if voice is not None else Mute(),
+                         UserSettings(**sc.user.model_dump(),
+                                      drive_speed_rad_s=sc.control.ka * sc.control.decision_rate_hz,
+                                      nudge_step_rad=sc.control.kh,
+                                      # a changing step: judged from what the arm shows
+                                      step_from_arm=sc.control.nudge_halving,
+                                      word_s=sc.voice.word_s),
+                         rng)
+
+
+def make_controller(scenario: Scenario, limits: JointLimits, start: np.ndarray):
+    """The HITL controller and ruckig smoother, both starting at the arm's pose `start`."""
+    from brave_sim.control import HITLController, TrajectorySmoother
+
+    sc = scenario
+    controller = HITLController(sc.control.ka, sc.control.kh, limits, start,
+                                mode=sc.control.initial_mode, word_s=sc.voice.word_s,
+                                # what a calibration would measure of the user
+                                reaction_s=sc.user.reaction_delay_s,
+                                nudge_halving=sc.control.nudge_halving,
+                                nudge_min=sc.control.nudge_min,
+                                nudge_reset_s=sc.control.nudge_reset_s,
+                                nudge_reset_on_mode=sc.control.nudge_reset_on_mode,
+                                nudge_growth=sc.control.nudge_growth,
+                                nudge_reset_on_pose=sc.control.nudge_reset_on_pose)
+    return controller, TrajectorySmoother(limits, sc.control.control_period_s, start)
+
+
+def make_recorder(scenario: Scenario, out: Path | None, source, seed: int):
+    """The rerun recording (DIR/recording.rrd) when the scenario asks for one, else None."""
+    if out is None or not scenario.record.rerun:
+        return None
+    from brave_sim.record import RerunRecorder
+
+    names = source.info.ch_names if source is not None else ()
+    return RerunRecorder(out / "recording.rrd", names, recording_id=f"{scenario.name}-seed{seed}")
+
+
+def make_frames(scenario: Scenario, out: Path | None, backend, video: bool):
+    """The twin's film (saved as DIR/episode.mp4) when asked for, else None."""
+    if out is None or not video:
+        return None
+    physics = getattr(backend, "physics", None)
+    if physics is None:
+        raise BraveError("--video needs the simulated back-end (there is no twin to film).")
+    render = _need("brave_sim.sim.render", "the twin renderer")
+    rec = scenario.record
+    return render.FrameRecorder(physics, rec.width, rec.height, int(round(rec.video_fps)))

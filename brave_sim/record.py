@@ -58,6 +58,49 @@ class EventLog:
             self._file = None
 
 
+class EpisodeRecording:
+    """What each tick leaves behind besides the decisions: the arm's events at
+    `arm_events_hz`, the rerun recording's mode, joints and 3D arm (at `arm_rate_hz`), and the
+    video's frames at `video_fps`. `recorder` (RerunRecorder) and `frames` may be None."""
+
+    def __init__(self, events: EventLog, recorder=None, frames=None, *, arm_rate_hz: float,
+                 arm_events_hz: float, video_fps: float, shadow: bool = False):
+        from brave_sim.clock import Every
+
+        self.events, self.recorder, self.frames, self.shadow = events, recorder, frames, shadow
+        self._arm = Every(1.0 / arm_rate_hz)
+        self._arm_events = Every(1.0 / arm_events_hz) if arm_events_hz > 0 else None
+        self._frames = Every(1.0 / video_fps)
+        self._mode: tuple[str, bool] | None = None
+
+    def follow_mode(self, t: float, mode: str, stopped: bool, index: int) -> None:
+        """The controller's mode (and whether it is stopped) on the timeline, when it changes."""
+        if self._mode == (mode, stopped):
+            return
+        self._mode = (mode, stopped)
+        if self.recorder is not None:
+            self.recorder.mode(t, mode + (" (stopped)" if stopped else ""), index)
+
+    def after_move(self, t: float, dt: float, targets, smoothed, state, physics) -> None:
+        """The tick that started at `t` moved the arm to `state` (stamped t + dt)."""
+        if self.recorder is not None:
+            self.recorder.joints(t + dt, targets, smoothed, state.positions)
+            if self._arm.due(t) and physics is not None:
+                self.recorder.arm(t + dt, physics.body_poses(), physics.geom_shapes())
+                self.recorder.object_height(t + dt, physics.object_height())
+        if self._arm_events is not None and self._arm_events.due(t):
+            event = {"event": "arm", "t": t + dt, "positions": np.round(state.positions, 5).tolist(),
+                     "targets": np.round(targets, 5).tolist()}
+            if physics is not None:
+                event["grasped"] = bool(physics.object_grasped())
+                event["object_height"] = round(float(physics.object_height()), 5)
+                if self.shadow:
+                    event["shadow"] = True  # grasped / object_height: the shadow twin's, not seen
+            self.events.log(event)
+        if self.frames is not None and self._frames.due(t):
+            self.frames.capture()
+
+
 def _time_column(rr, seconds):
     """A `sim_time` index column from seconds, converted in one numpy pass (rerun converts a
     Python list element by element, which cost more than the whole loop's physics)."""

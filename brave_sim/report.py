@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.interfaces import ACTION_OF_CLASS
+
 #: Fields that depend on the machine, not on the seed (left out when comparing runs).
 WALL_CLOCK_FIELDS = ("wall_time_s", "realtime_factor", "setup_s", "loop_cpu_s", "latency_ms", "arm_link")
 
@@ -26,6 +28,113 @@ def comparable(summary: dict) -> dict:
 
 def write_summary(path: Path, summary: dict) -> None:
     Path(path).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+
+
+def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_name: str,
+                    voice_name: str, user_name: str, user_phase, eeg, decisions, voice, control, task,
+                    events, sim_time: float, error: str | None, wall_s: float, setup_s: float,
+                    loop_cpu_s: float | None) -> dict:
+    """What summary.json holds for one episode, from the loop's parts (brave_sim.loop).
+
+    The one place an episode's summary is written: `eeg` an EEGPipeline, `decisions` a
+    DecisionStage, `voice` a VoiceStage, `control` a ControlStage, `task` a TaskStage,
+    `events` the EventLog; `backend` the arm back-end (its `stats()` becomes `arm_link`)."""
+    sc, dec, controller = scenario, decisions, control.controller
+    status = task.status or {}
+    sim_time = round(float(sim_time), 6)
+    loop_wall = wall_s - setup_s
+    corrections = controller.corrections
+    summary = {
+        "scenario": sc.name,
+        "success": bool(status.get("success", False)) and error is None,
+        "reason": status.get("reason") or ("timeout" if error is None else "error"),
+        "time_to_grasp_s": None if task.time_to_grasp is None else round(task.time_to_grasp, 6),
+        "sim_time_s": sim_time,
+        "wall_time_s": round(wall_s, 4),
+        # the loop's own speed; set-up (loading a bundle, building the twin) is `setup_s`
+        "realtime_factor": (round(sim_time / loop_wall, 3) if loop_wall > 0 else None),
+        "setup_s": round(setup_s, 4),
+        # CPU seconds of this process in the loop: what one core gives on a shared machine
+        "loop_cpu_s": None if loop_cpu_s is None else round(loop_cpu_s, 4),
+        "decisions": dec.decisions,
+        "online_accuracy": (round(dec.correct / dec.decisions, 6) if dec.decisions else None),
+        # per intent: how often the decoder said what the user imagined, and how often
+        "online_accuracy_by_intent": {k: {"accuracy": round(h / n, 6), "decisions": n}
+                                      for k, (h, n) in sorted(dec.by_intent.items())},
+        **hitl_accuracy(controller.outcomes, control.intents, sc.control.ka, sc.control.kh),
+        "latency_ms": percentiles_ms(dec.latencies),
+        "backend": backend_kind,
+        "seed": seed,
+        "decoder": decoder_name,
+        "voice": voice_name,
+        "user": user_name,
+        "eeg_source": sc.eeg.source,
+        "ka": sc.control.ka,
+        "kh": sc.control.kh,
+        "voice_commands": voice.commands,
+        **nudge_summary(controller.nudge_log, sc.control.kh, sc.control.nudge_halving),
+        "mode_switches": events.count("mode"),
+        "rejections": sum(1 for c in corrections if not c.accepted),
+        "confirmations": sum(1 for c in corrections if c.accepted),
+        "stops": events.count("stop"),
+        "eeg_faults": dict(eeg.fault_counts),
+        "fault_decisions": dec.fault_decisions,
+        "adaptations": dec.adaptations,
+        "shadow_twin": backend_kind != "sim" and getattr(backend, "shadow", None) is not None,
+        "lifted_height": _num(status.get("lifted_height")),
+        "held_s": _num(status.get("held_s")),
+        "user_phase": user_phase,
+        "error": error,
+    }
+    stats = getattr(backend, "stats", None)
+    if callable(stats):
+        from brave_sim.record import jsonable
+
+        try:
+            summary["arm_link"] = jsonable(stats())
+        except Exception as exc:  # noqa: BLE001 - figures of a broken link are not worth a crash
+            summary["arm_link"] = {"error": f"{type(exc).__name__}: {exc}"}
+    return summary
+
+
+def nudge_summary(nudge_log: list, kh: float, halving: bool) -> dict:
+    """The voice steps used (what step halving changed): count, median and smallest step."""
+    if not halving:
+        return {}
+    steps = [row[3] for row in nudge_log]
+    return {"nudge_halving": True, "nudges": len(steps),
+            "nudges_halved": sum(1 for s in steps if s < kh - 1e-12),
+            "nudge_step_median": round(float(np.median(steps)), 6) if steps else None,
+            "nudge_step_min": round(float(min(steps)), 6) if steps else None}
+
+
+def hitl_accuracy(outcomes: list, intents: list, ka: float, kh: float) -> dict:
+    """Accuracy of what the arm finally did, HITL corrections counted (docs/study.md).
+
+    Per decision the user wanted the nudge direction when a nudge was applied, else its intent;
+    what was executed is sign(K_a*a + K_h*H) with cancelled (rejected or vetoed) steps at a = 0.
+    `accuracy_with_hitl`: executed == wanted over every decision; `executed_accuracy`: the
+    decoded label == the intent over the decisions that were not cancelled. With K_a = 0 no
+    decoded action is executed, so there is nothing a correction could change: None."""
+    n = min(len(outcomes), len(intents))
+    if n == 0 or ka == 0:
+        return {"accuracy_with_hitl": None, "executed_accuracy": None, "cancelled_decisions": 0}
+    with_hitl = kept = kept_right = cancelled = 0
+    for (t, label, action, h, was_cancelled), intent in zip(outcomes[:n], intents[:n]):
+        wanted = int(np.sign(h)) if h else ACTION_OF_CLASS.get(intent, 0)
+        executed = int(np.sign(round(ka * action + kh * h, 12)))
+        with_hitl += int(executed == wanted)
+        cancelled += int(was_cancelled)
+        if not was_cancelled:
+            kept += 1
+            kept_right += int(label == intent)
+    return {"accuracy_with_hitl": round(with_hitl / n, 6),
+            "executed_accuracy": round(kept_right / kept, 6) if kept else None,
+            "cancelled_decisions": cancelled}
+
+
+def _num(value):
+    return None if value is None else round(float(value), 6)
 
 
 def human_summary(summary: dict) -> str:

@@ -18,10 +18,13 @@ class EEGPipeline:
     """Reads, checks, filters and hands on the EEG of one episode (no source: does nothing)."""
 
     def __init__(self, source, filt, decoder, events, recorder=None, record_eeg: bool = False,
-                 history: EEGHistory | None = None):
+                 keep_history: bool = False):
         self.source, self.filter, self.decoder, self.events = source, filt, decoder, events
         self.recorder = recorder if record_eeg else None
-        self.history = history
+        self.history = None  # for an adapting decoder: the decoder's window and 3 s behind it
+        if keep_history and source is not None:
+            self.history = EEGHistory(len(source.info.ch_names), int(getattr(decoder, "window", 150)),
+                                      int(3 * source.info.sfreq))
         self.bad: dict = {}  # the faults of the last chunk; non-empty: decisions are idle
         self.fault_counts: dict = {}  # chunks with each kind of fault, for the summary
         self._intent_driven = source is not None and isinstance(source, IntentDriven)

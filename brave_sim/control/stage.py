@@ -1,0 +1,53 @@
+"""The control stage of the loop: the HITL law (decisions and words) and ruckig smoothing.
+
+Decisions step the controller, a heard word is handled with the smoother's position as the
+"hold" pose, and each tick the controller's targets go through ruckig into one smooth joint
+command. `intents` pairs every stepped decision with what the user wanted, for the summary's
+HITL accuracy.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from brave_sim.control.hitl import MODES
+
+
+class ControlStage:
+    """HITLController + TrajectorySmoother, as one tick uses them."""
+
+    def __init__(self, controller, smoother, events, recorder=None):
+        self.controller, self.smoother, self.events, self.recorder = controller, smoother, events, recorder
+        self.intents: list[str] = []  # the user's intent at each decision the controller stepped
+
+    @property
+    def mode(self) -> str:
+        return self.controller.mode
+
+    @property
+    def stopped(self) -> bool:
+        return self.controller.stopped
+
+    @property
+    def mode_index(self) -> int:
+        return MODES.index(self.controller.mode)
+
+    def step(self, decision, intent: str) -> None:
+        self.controller.step(decision)
+        self.intents.append(intent)
+
+    def handle(self, command, t: float) -> dict | None:
+        """The law's answer to a word (mode switch, stop, nudge, correction...), or None."""
+        answer = self.controller.handle(command, hold=self.smoother.position)
+        return None if answer is None else dict(answer, t=t)
+
+    def log(self, answer: dict | None, command) -> None:
+        if answer is None:
+            return
+        self.events.log(answer)
+        if self.recorder is not None:
+            self.recorder.text(answer["t"], "control/events", f"{answer['event']}: {command.word}")
+
+    def command(self) -> tuple[np.ndarray, np.ndarray]:
+        """The controller's targets and ruckig's next smoothed positions toward them."""
+        targets = self.controller.targets
+        return targets, self.smoother.update(targets)

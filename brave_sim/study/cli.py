@@ -24,7 +24,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, type=Path, help="output folder")
     p.add_argument("--workers", type=int, default=None,
                    help="local Ray worker processes (default: one per core)")
-    p.add_argument("--ray-address", default=None, help="join a Ray cluster (e.g. ray://head:10001 or auto)")
+    p.add_argument("--ray-address", default=None,
+                   help="join a Ray cluster: the head's HOST:PORT as `ray start --head` prints it")
     p.add_argument("--serial", action="store_true", help="run in this process, no Ray")
     p.add_argument("--limit-s", type=float, default=None,
                    help="success only if grasped within this many seconds (default: the file's, else 30)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections import Counter
 from pathlib import Path
 from typing import Callable
 
@@ -144,6 +145,9 @@ def run_sweep(job: Callable[[EpisodeSpec], dict], specs: list[EpisodeSpec], out_
     finally:
         log.close()
     info = {"mode": "serial" if serial else ("ray " + (ray_address or f"local x{workers or 'cores'}"))}
+    by_node = Counter(row["_node"] for row in rows if row.get("_node"))
+    if by_node:
+        info["episodes_per_node"] = dict(sorted(by_node.items()))  # Ray node id -> episodes it ran
     info.update(extra or {})
     summary = write_outputs(rows, out_dir, limit_s=limit_s, extra=info, title=title)
     return rows, summary

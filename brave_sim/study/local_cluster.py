@@ -54,13 +54,14 @@ class LocalCluster:
     """`nodes` Ray nodes of `cpus` CPUs each on this machine; use as a context manager."""
 
     def __init__(self, nodes: int = 2, cpus: int = 1, ray: str | None = None,
-                 env: dict | None = None, timeout_s: float = 90.0):
+                 env: dict | None = None, token: str | None = None, timeout_s: float = 90.0):
         self.nodes, self.cpus, self.timeout_s = nodes, cpus, timeout_s
         self.ray = ray or ray_binary()
         self.env = dict(os.environ if env is None else env)
         self.env.pop("RAY_ADDRESS", None)
         self.env.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-        self.auth_env = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+        # a driver process must have these before it imports ray (the token is read once)
+        self.auth_env = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": token or secrets.token_hex(32)}
         self.env.update(self.auth_env)
         # short: Ray's unix socket paths under it must stay below 108 characters
         self.temp_dir = tempfile.mkdtemp(prefix="r", dir="/tmp")

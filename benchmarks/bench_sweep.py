@@ -49,21 +49,27 @@ def timed(label: str, fn, n: int) -> dict:
     return result
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def serial_baseline(name: str, description: str, argv=None):
+    """Parse --episodes/--scenario, print the header, time the serial run: (job, specs, [result])."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--scenario", default=str(REPO / "scenarios" / "sweep_ci.toml"))
     args = parser.parse_args(argv)
-    import ray
-
     scenario = load_scenario_any(args.scenario)
     job = EpisodeJob(scenario, overrides={"record__rerun": False, "record__video": False})
     specs = specs_for(args.episodes)
     n = len(specs)
-    print(f"bench_sweep: {n} episodes of {Path(args.scenario).name} per set-up; "
+    print(f"{name}: {n} episodes of {Path(args.scenario).name} per set-up; "
           f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f} at start (shared machine)")
     run_serial(job, specs[:1])  # warm this process (imports, MJCF compile caches)
-    results = [timed("serial (this process)", lambda: run_serial(job, specs), n)]
+    return job, specs, [timed("serial (this process)", lambda: run_serial(job, specs), n)]
+
+
+def main(argv=None) -> int:
+    import ray
+
+    job, specs, results = serial_baseline("bench_sweep", __doc__.splitlines()[0], argv)
+    n = len(specs)
     for workers in (1, 2):
         t0 = time.perf_counter()
         start_ray(workers=workers)

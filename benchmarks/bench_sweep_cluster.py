@@ -12,7 +12,6 @@ jobs the figures say what it did at that moment, not what it could do alone.
 """
 from __future__ import annotations
 
-import argparse
 import os
 import secrets
 import sys
@@ -24,30 +23,20 @@ os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 # this process joins both clusters: one token for both, set before ray is imported (read once)
 os.environ.update(RAY_AUTH_MODE="token", RAY_AUTH_TOKEN=secrets.token_hex(32))
 
-from bench_sweep import REPO, load_scenario_any, specs_for, timed  # noqa: E402
+from bench_sweep import REPO, serial_baseline, timed  # noqa: E402
 
-from brave_sim.study.episode import EpisodeJob  # noqa: E402
 from brave_sim.study.local_cluster import LocalCluster  # noqa: E402
-from brave_sim.study.runner import run_ray, run_serial, start_ray  # noqa: E402
+from brave_sim.study.runner import run_ray, start_ray  # noqa: E402
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=8)
-    parser.add_argument("--scenario", default=str(REPO / "scenarios" / "sweep_ci.toml"))
-    args = parser.parse_args(argv)
     import ray
 
-    job = EpisodeJob(load_scenario_any(args.scenario),
-                     overrides={"record__rerun": False, "record__video": False})
-    specs = specs_for(args.episodes)
+    job, specs, results = serial_baseline("bench_sweep_cluster", __doc__.splitlines()[0], argv)
     n = len(specs)
-    print(f"bench_sweep_cluster: {n} episodes of {os.path.basename(args.scenario)} per set-up; "
-          f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f} at start (shared machine)")
-    run_serial(job, specs[:1])  # warm this process (imports, MJCF compile caches)
-    results = [timed("serial (this process)", lambda: run_serial(job, specs), n)]
     # every node imports the project as the editable install does for this process
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH")) if p))
+    path = [str(REPO)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(path))
     for nodes in (1, 2):
         t0 = time.perf_counter()
         with LocalCluster(nodes=nodes, cpus=1, env=env, token=os.environ["RAY_AUTH_TOKEN"]) as cluster:
@@ -58,8 +47,12 @@ def main(argv=None) -> int:
                 print(f"  {nodes} node(s) at {cluster.address}: ray start {up:.1f} s, join + check + "
                       f"warm-up {time.perf_counter() - t0 - up:.1f} s")
                 rows = []
-                results.append(timed(f"cluster, {nodes} node(s) x 1 CPU",
-                                     lambda: rows.extend(run_ray(job, specs, address=cluster.address)) or rows, n))
+
+                def sweep():
+                    rows[:] = run_ray(job, specs, address=cluster.address)
+                    return rows
+
+                results.append(timed(f"cluster, {nodes} node(s) x 1 CPU", sweep, n))
                 print(f"  episodes per node: {dict(Counter(r.get('_node') for r in rows))}")
             finally:
                 ray.shutdown()

@@ -131,3 +131,24 @@ def test_cluster_without_the_project_is_named(tmp_path):
     assert "cannot import brave_sim" in message and python in message
     assert f"brave-sim {brave_sim.__version__}" in message
     assert not (tmp_path / "out" / "sweep.csv").exists()
+
+
+def test_node_check_names_a_missing_scenario_file(tmp_path):
+    """What each node runs before a cluster sweep, here in this process: a scenario file that
+    is not on the node is named."""
+    import pickle
+    import shutil
+
+    from brave_sim.study.episode import EpisodeJob
+    from brave_sim.study.node_check import node_facts
+    from brave_sim.study.sweep_file import load_sweep_file
+
+    scenario = load_sweep_file(CI)[0]
+    durations = tmp_path / "word_durations.json"
+    shutil.copy(scenario.resolve(scenario.voice.durations_file), durations)
+    job = EpisodeJob(scenario.with_overrides(voice__durations_file=str(durations)))
+    facts = node_facts(pickle.dumps(job))
+    assert facts["problem"] == "" and facts["version"] == brave_sim.__version__
+    durations.unlink()
+    problem = node_facts(pickle.dumps(job))["problem"]
+    assert problem.startswith("lacks a file the sweep needs") and str(durations) in problem

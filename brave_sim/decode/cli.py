@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
+from brave_sim.progress import Progress, add_quiet_flag, tasks_of
 
 MEMBERS_HELP = ("comma-separated subset of lstm,cnn,rf,ts (default: lstm,cnn,rf, stacked; "
                 "ts = tangent space + LR, run beside the ONNX graph)")
@@ -34,6 +35,7 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stack-cv", choices=("trial", "subject"), default="trial",
                    help="stacking folds of whole trials or whole subjects")
     p.add_argument("--seed", type=int, default=0)
+    add_quiet_flag(p)
 
 
 def _settings(args):
@@ -95,8 +97,9 @@ def cmd_train(args) -> int:
         subjects = [subject_of(Path(f)) for f in files]
         test = None
         data = {"kind": "recordings", "files": [str(f) for f in files]}
-    train_bundle(raws, event_map, args.out, settings, test_raws=test, subjects=subjects,
-                 metadata={"data": data})
+    with Progress("brave train", quiet=args.quiet) as progress:
+        train_bundle(raws, event_map, args.out, settings, test_raws=test, subjects=subjects,
+                     metadata={"data": data}, progress=progress)
     return 0
 
 
@@ -107,19 +110,21 @@ def cmd_calibrate(args) -> int:
     if args.rest_false is not None and (not 0 <= args.rest_false < 1 or args.operating_trials < 2):
         raise BraveError("--rest-false is a share of the rest decisions, in [0, 1), and "
                          "--operating-trials at least 2 per class.")
-    raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
-                             rest_s=args.rest_s, subject=args.subject,
-                             cohort_seed=args.cohort_seed)
-    train_bundle([raw], {"left": "left", "right": "right", "idle": "idle"}, args.out, settings,
-                 metadata={"data": {"kind": "calibration session", "source": args.source,
-                                    "trials_per_class": args.trials, "subject": args.subject,
-                                    "cohort_seed": args.cohort_seed, "seed": args.seed}})
-    if args.rest_false is not None:
-        set_operating_point(args, Path(args.out))
+    with Progress("brave calibrate", quiet=args.quiet) as progress:
+        raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
+                                 rest_s=args.rest_s, subject=args.subject,
+                                 cohort_seed=args.cohort_seed, progress=progress)
+        train_bundle([raw], {"left": "left", "right": "right", "idle": "idle"}, args.out, settings,
+                     metadata={"data": {"kind": "calibration session", "source": args.source,
+                                        "trials_per_class": args.trials, "subject": args.subject,
+                                        "cohort_seed": args.cohort_seed, "seed": args.seed}},
+                     progress=progress)
+        if args.rest_false is not None:
+            set_operating_point(args, Path(args.out), progress=progress)
     return 0
 
 
-def set_operating_point(args, bundle: Path, log=print) -> dict:
+def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
     """A second cue-based session, not trained on, streamed through the new bundle as the loop
     does; the lowest threshold whose false movements at rest stay within --rest-false goes into
     the bundle's manifest (brave_sim.decode.operating_point)."""
@@ -132,7 +137,7 @@ def set_operating_point(args, bundle: Path, log=print) -> dict:
                                  cohort_seed=(args.cohort_seed if args.cohort_seed is not None
                                               else args.seed)
                                  if args.source.strip().lower().startswith("synthetic") else None,
-                                 log=log)
+                                 log=log, progress=progress)
     rows = tradeoff(stream_session(OnlineDecoder.from_bundle(bundle), session))
     pick = write_operating_point(bundle, rows, args.rest_false, source=args.source,
                                  trials_per_class=args.operating_trials, session_seed=args.seed + 1)
@@ -144,11 +149,12 @@ def set_operating_point(args, bundle: Path, log=print) -> dict:
 
 def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float = 4.0,
                        rest_s: float = 2.0, subject: int = 0, classes=("left", "right", "idle"),
-                       log=print, cohort_seed: int | None = None):
+                       log=print, cohort_seed: int | None = None, progress=None):
     """Run a cue-based session on the source `spec`; return it as an annotated MNE Raw (volts).
 
     An intent-driven source (synthetic) is told each cue and runs on simulated time; any other
     source (LSL, BrainFlow, replay) runs on wall time while the cues are printed for the user.
+    `progress` (brave_sim.progress, None: silent) counts the cues.
     """
     import mne
 
@@ -175,10 +181,13 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
         driven = isinstance(source, IntentDriven)
         chunks, stamps, cue_times = [], [], []
         t_start = clock.now()
+        task = tasks_of(progress).task(len(trials), f"recording: cue 1/{len(trials)}")
         for onset, label in trials + [(trials[-1][0] + trial_s + rest_s, None)]:
             _run_until(clock, source, t_start + onset, chunks, stamps, simulated)
             if label is None:
                 break
+            if cue_times:
+                task.advance(description=f"recording: cue {len(cue_times) + 1}/{len(trials)} ({label})")
             cue_times.append((clock.now(), label))
             if driven:
                 source.set_intent(label)
@@ -189,6 +198,8 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
                 source.set_intent("idle")
             if not simulated:
                 log("cue: rest")
+        task.advance(description="recording")
+        task.close()
     finally:
         source.close()
     if not chunks:
@@ -213,8 +224,17 @@ def _run_until(clock, source, t_end, chunks, stamps, simulated, tick=0.04):
             stamps.append(np.asarray(chunk.timestamps, dtype=np.float64))
 
 
+TRAIN_EXAMPLE = """\
+example (a bundle from 8 synthetic subjects, scored on 2 unseen ones):
+  brave train --synthetic-subjects 8 --trials 20 --out models/mine"""
+CALIBRATE_EXAMPLE = """\
+example (a simulated session of subject 3 of the study's cohort, then its operating point):
+  brave calibrate --source synthetic --subject 3 --cohort-seed 7 --rest-false 0.05 --out models/s3"""
+
+
 def register(subparsers) -> None:
-    p = subparsers.add_parser("train", help="train a decoder bundle from recordings or a synthetic cohort")
+    p = subparsers.add_parser("train", help="train a decoder bundle from recordings or a synthetic cohort",
+                              epilog=TRAIN_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--files", nargs="+", help="EEG recordings (EDF, FIF, BrainFlow CSV...), folders or globs")
     p.add_argument("--events", help="annotation=class map, e.g. T1=left,T2=right,T0=rest")
     p.add_argument("--synthetic-subjects", type=int, default=0,
@@ -225,7 +245,9 @@ def register(subparsers) -> None:
     _add_training_options(p)
     p.set_defaults(func=cmd_train)
 
-    c = subparsers.add_parser("calibrate", help="record a cue-based left/right/rest session, then train")
+    c = subparsers.add_parser("calibrate", help="record a cue-based left/right/rest session, then train",
+                              epilog=CALIBRATE_EXAMPLE,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     c.add_argument("--source", required=True,
                    help="EEG source: synthetic, lsl:NAME, brainflow:BOARD, replay:FILE ...")
     c.add_argument("--trials", type=int, default=10, help="trials per class")

@@ -224,14 +224,19 @@ def windows_from_raw(raw: mne.io.BaseRaw, event_map: dict[str, str] | str, windo
 
 def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHANNELS,
                 sfreq: float | None = CYTON_DAISY_SFREQ, band: tuple[float, float] | None = (8.0, 30.0),
-                tmin: float = 0.0, tmax: float | None = None) -> TrialSet:
-    """Read, pick, resample, band-pass (causal) and cut every file; trials of all files together."""
+                tmin: float = 0.0, tmax: float | None = None, progress=None) -> TrialSet:
+    """Read, pick, resample, band-pass (causal) and cut every file; trials of all files together.
+    `progress` (brave_sim.progress, None: silent) counts the files read."""
+    from brave_sim.progress import tasks_of
+
     if isinstance(event_map, str):
         event_map = parse_event_map(event_map)
     files = expand_paths(paths)
     datas, labels, subjects, sources = [], [], [], []
     names, rate = None, None
+    task = tasks_of(progress).task(len(files), "reading recordings")
     for path in files:
+        task.update(f"reading {path.name}")
         raw = band_pass(read_recording(path, ch_names=ch_names, sfreq=sfreq), band)
         if names is None:
             names, rate = tuple(raw.ch_names), float(raw.info["sfreq"])
@@ -242,6 +247,9 @@ def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHA
         labels.append(lab)
         subjects += [subject_of(path)] * len(lab)
         sources += [str(path)] * len(lab)
+        task.advance()
+    task.update("reading recordings")
+    task.close()
     lengths = {d.shape[2] for d in datas if len(d)}
     if len(lengths) > 1:  # files with other annotation durations: cut all to the shortest
         n = min(lengths)

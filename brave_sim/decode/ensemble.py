@@ -20,6 +20,7 @@ from sklearn.utils.validation import check_is_fitted
 from brave_sim.decode.features import apply_spatial, euclidean_alignment_matrix
 from brave_sim.decode.forest import RFClassifier
 from brave_sim.decode.nets import CNNClassifier, LSTMClassifier
+from brave_sim.progress import tasks_of
 
 MEMBER_NAMES: tuple[str, ...] = ("lstm", "cnn", "rf")
 #: Every member make_member knows: the three of the paper, then the two baseline members.
@@ -139,11 +140,12 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
         return out
 
     # ------------------------------------------------------------ sklearn API
-    def fit(self, X, y, groups=None, subject_ids=None):
+    def fit(self, X, y, groups=None, subject_ids=None, progress=None):
         """Fit members on all windows and the meta-classifier on their out-of-fold output.
 
         groups: trial id of each window (windows of one trial stay in one stacking fold).
         subject_ids: subject of each window, for per-subject alignment.
+        progress: a brave_sim.progress.Progress counting the member fits (None: silent).
         """
         X = self._check_X(X)
         y = np.asarray(y)
@@ -174,13 +176,20 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
             for k, (_, test) in enumerate(folds):
                 self.stack_fold_[test] = k
             self.fit_report_ = {"out_of_fold": {}}
-            oof = [self._out_of_fold(n, Xa, y, folds, groups, subject_ids) for n in names]
+            task = tasks_of(progress).task(len(names) * (len(folds) + 1), "ensemble")
+            oof = [self._out_of_fold(n, Xa, y, folds, groups, subject_ids, task) for n in names]
             self.oof_probabilities_ = np.concatenate(oof, axis=1)
             self.meta_ = LogisticRegression(C=self.meta_C, max_iter=2000).fit(
                 self.oof_probabilities_, y)
         else:
             self.fit_report_ = {}
-        self.members_ = {n: self._fit_member(n, Xa, y, groups, subject_ids) for n in names}
+            task = tasks_of(progress).task(len(names), "ensemble")
+        self.members_ = {}
+        for n in names:
+            task.update(f"fitting {n} on all training windows")
+            self.members_[n] = self._fit_member(n, Xa, y, groups, subject_ids)
+            task.advance()
+        task.close()
         self.fit_report_["final"] = {n: m.training_report() for n, m in self.members_.items()
                                      if hasattr(m, "training_report")}
         return self
@@ -194,11 +203,13 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
             return member.fit(X, y, groups=groups, subject_ids=subject_ids)
         return member.fit(X, y)
 
-    def _out_of_fold(self, name, X, y, folds, groups=None, subject_ids=None) -> np.ndarray:
+    def _out_of_fold(self, name, X, y, folds, groups=None, subject_ids=None, task=None) -> np.ndarray:
         """Probabilities of each window from a member that never saw its trial."""
         out = np.zeros((len(y), len(self.classes_)))
         reports = []
-        for train, test in folds:
+        task = task or tasks_of(None).task()
+        for i, (train, test) in enumerate(folds):
+            task.update(f"fitting {name}, stacking fold {i + 1}/{len(folds)}")
             member = self._fit_member(name, X[train], y[train],
                                       None if groups is None else np.asarray(groups)[train],
                                       None if subject_ids is None else np.asarray(subject_ids)[train])
@@ -207,6 +218,7 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
             if hasattr(member, "training_report"):
                 rep = member.training_report()
                 reports.append({k: rep[k] for k in ("best_epoch", "epochs_run") if k in rep})
+            task.advance()
         if reports:
             self.fit_report_["out_of_fold"][name] = reports
         return out

@@ -22,6 +22,7 @@ from sklearn.model_selection import StratifiedKFold
 from brave_sim.decode.baselines import align_per_subject, make_csp_lda, make_ts_lr
 from brave_sim.decode.datasets import DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, window_set
 from brave_sim.errors import BraveError
+from brave_sim.progress import tasks_of
 
 PROTOCOLS = ("within", "loso", "holdout")
 ALL_MODELS = ("ensemble", "lstm", "cnn", "rf", "csp_lda", "ts_lr")
@@ -82,13 +83,16 @@ def _accepts(fn, name: str) -> bool:
         return False
 
 
-def _fit(estimator, X, y, groups, subject_ids=None):
+def _fit(estimator, X, y, groups, subject_ids=None, progress=None):
     """Fit, handing trial ids to estimators whose fit takes them (for their own inner OOF folds)
     and subject ids to those that take `subject_ids` (per-subject alignment, subject-grouped
-    stacking). Subject ids are not labels: they name whose recording a window is."""
+    stacking). Subject ids are not labels: they name whose recording a window is. `progress`
+    goes to estimators whose fit reports its steps (brave_sim.progress)."""
     if isinstance(estimator, WithICA):
         return estimator.fit(X, y, groups)
     kwargs = {}
+    if progress is not None and _accepts(estimator.fit, "progress"):
+        kwargs["progress"] = progress
     for name in ("groups", "trial_ids"):
         if _accepts(estimator.fit, name):
             kwargs[name] = groups
@@ -331,13 +335,14 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
              n_folds: int | None = 5, seed: int = 0, window: int = DEFAULT_WINDOW, step: int = DEFAULT_STEP,
              align: str = "none", n_train_trials: int | None = None, model_params: dict | None = None,
              tsne_max_points: int = 1500, sweep_windows=(), sweep_folds: int = 2, reuse_members: bool = True,
-             log=_log) -> dict:
+             log=_log, progress=None) -> dict:
     """Fit and score every model on the same trial-grouped folds; return the results dict.
 
     `trials` holds all trials (for protocol 'holdout': the training trials first, then
     `n_train_trials` marks where the test trials begin). `model_params` maps a model name to
     keyword arguments of its factory (e.g. {"lstm": {"epochs": 5}}). With `reuse_members`, the
     lstm/cnn/rf scores come from the ensemble's own fitted members when they are the same model.
+    `progress` (a brave_sim.progress.Progress, or None: silent) counts fold x model fits.
     """
     models = models if models is not None else default_model_factories()
     model_params = model_params or {}
@@ -358,6 +363,7 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
     if shared:  # the ensemble must be fitted first in each fold
         models = {"ensemble": models["ensemble"], **{n: f for n, f in models.items() if n != "ensemble"}}
         log(f"{', '.join(sorted(shared))}: scored as the fitted ensemble's own members (same fit)")
+    task = tasks_of(progress).task(len(folds) * len(models), f"fold 1/{len(folds)}")
     for k, fold in enumerate(folds):
         fitted_ensemble = None
         train_rows = np.isin(ws.trial_ids, fold.train)
@@ -365,7 +371,9 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
         assert_disjoint(fold, ws.trial_ids, ws.subject_ids, train_rows, test_rows, by_subject)
         X_tr, y_tr, X_te, y_te = ws.X[train_rows], ws.y[train_rows], ws.X[test_rows], ws.y[test_rows]
         for name, factory in models.items():
+            task.update(f"fold {k + 1}/{len(folds)} · {name}")
             if name in unavailable:
+                task.advance()
                 continue
             t0 = time.perf_counter()
             if name in shared and fitted_ensemble is not None:
@@ -376,9 +384,10 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
                 except ModelUnavailable as exc:
                     unavailable[name] = str(exc)
                     log(f"{name}: unavailable ({exc})")
+                    task.advance()
                     continue
                 t0 = time.perf_counter()
-                _fit(est, X_tr, y_tr, ws.trial_ids[train_rows], ws.subject_ids[train_rows])
+                _fit(est, X_tr, y_tr, ws.trial_ids[train_rows], ws.subject_ids[train_rows], progress)
                 if name == "ensemble":
                     fitted_ensemble = est
             t1 = time.perf_counter()
@@ -409,9 +418,12 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
                 if prev is None or prev["features"].shape[1] == feats.shape[1]:
                     tsne[name] = {"features": feats if prev is None else np.vstack([prev["features"], feats]),
                                   "y": y_te[rows] if prev is None else np.concatenate([prev["y"], y_te[rows]])}
+            task.advance()
         accs = " ".join(f"{n}={collected[n]['fold_rows'][-1]['accuracy']:.2f}" for n in models
                         if n not in unavailable and collected[n]["fold_rows"])
         log(f"fold {k + 1}/{len(folds)} {fold.name}: {accs}")
+    task.update(f"{len(folds)} folds x {len(models)} models")
+    task.close()
 
     results = {"protocol": protocol, "align": align, "window": window, "step": step, "sfreq": trials.sfreq,
                "ch_names": list(trials.ch_names), "classes": list(classes), "seed": seed,
@@ -450,23 +462,25 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
     results["_tsne_features"] = tsne  # arrays, removed before results.json is written
     if sweep_windows:
         results["sweep"] = window_sweep(trials, models, folds[:sweep_folds], sweep_windows, step, seed,
-                                        model_params, by_subject, unavailable, log, reuse_members)
+                                        model_params, by_subject, unavailable, log, reuse_members, progress)
     return results
 
 
 @_quiet_mne
 def window_sweep(trials: TrialSet, models, folds, windows, step, seed, model_params, by_subject,
-                 unavailable=(), log=_log, reuse_members: bool = True) -> dict:
+                 unavailable=(), log=_log, reuse_members: bool = True, progress=None) -> dict:
     """Accuracy and single-window inference time of each model for each window length."""
     names = [n for n in models if n not in unavailable]
     shared = shared_members({n: models[n] for n in names}, model_params) if reuse_members else set()
     if shared:
         names = ["ensemble"] + [n for n in names if n != "ensemble"]
     out: dict[str, dict] = {name: {} for name in names}
+    task = tasks_of(progress).task(len(windows) * len(folds) * len(names), "window sweep")
     for window in windows:
         window = int(window)
         if window > trials.data.shape[2]:
             log(f"sweep: window {window} is longer than a trial, skipped")
+            task.advance(len(folds) * len(names))
             continue
         ws = window_set(trials, window, step)
         hits = {n: [] for n in names}
@@ -476,19 +490,22 @@ def window_sweep(trials: TrialSet, models, folds, windows, step, seed, model_par
             assert_disjoint(fold, ws.trial_ids, ws.subject_ids, train_rows, test_rows, by_subject)
             fitted_ensemble = None
             for name in names:
+                task.update(f"window sweep {window} · fold {k + 1}/{len(folds)} · {name}")
                 if name in shared and fitted_ensemble is not None:
                     est = _FittedMember(fitted_ensemble, name)
                 else:
                     est = models[name](trials.sfreq, trials.ch_names, seed + k, **model_params.get(name, {}))
                     _fit(est, ws.X[train_rows], ws.y[train_rows], ws.trial_ids[train_rows],
-                         ws.subject_ids[train_rows])
+                         ws.subject_ids[train_rows], progress)
                     fitted_ensemble = est if name == "ensemble" else fitted_ensemble
                 proba = _predict_proba(est, ws.X[test_rows], ws.subject_ids[test_rows])
                 hits[name].append(np.asarray(est.classes_)[proba.argmax(1)] == ws.y[test_rows])
                 if name not in latency:
                     latency[name] = time_single_window(est, ws.X[test_rows])
+                task.advance()
         for name in names:
             out[name][str(window)] = {"accuracy": float(np.mean(np.concatenate(hits[name]))),
                                       "seconds": window / trials.sfreq, **latency[name]}
         log(f"sweep window {window}: " + " ".join(f"{n}={out[n][str(window)]['accuracy']:.2f}" for n in names))
+    task.close()
     return out

@@ -20,6 +20,7 @@ from brave_sim.decode.bundle import save_bundle
 from brave_sim.decode.ensemble import BraveEnsemble
 from brave_sim.decode.ica import ArtifactICA
 from brave_sim.errors import BraveError
+from brave_sim.progress import tasks_of
 
 
 @dataclass
@@ -119,10 +120,11 @@ def scores(model, X, y, subject_ids=None) -> dict:
 # ---------------------------------------------------------------- the whole thing
 def train_bundle(raws, event_map: dict[str, str], out, settings: TrainSettings | None = None,
                  test_raws=None, metadata: dict | None = None, log=print, subjects=None,
-                 test_subjects=None):
+                 test_subjects=None, progress=None):
     """Train on `raws` (one per session), score on `test_raws`, write a bundle to `out`.
 
     subjects / test_subjects: subject of each recording (alignment is per subject).
+    progress: a brave_sim.progress.Progress for the steps and the ensemble's fits (None: silent).
 
     Returns (model, manifest path). Every step's settings and figures go into the manifest.
     """
@@ -135,14 +137,20 @@ def train_bundle(raws, event_map: dict[str, str], out, settings: TrainSettings |
         if tuple(raw.ch_names) != ch_names or abs(raw.info["sfreq"] - sfreq) > 1e-6:
             raise BraveError("all recordings must have the same channels and rate.")
     t0 = time.perf_counter()
+    task = tasks_of(progress).task(4 if test_raws else 3, "training: ICA" if settings.ica else
+                                   "training: preparing")
     ica_matrix, ica_info = fit_ica(raws, settings)
     log(f"ICA: {ica_info}")
+    task.advance(description="training: filtering and cutting windows")
     X, y, trials, subject_ids = windows_of(raws, event_map, settings, ica_matrix, subjects)
+    task.advance(description="training: the ensemble")
     log(f"training on {len(y)} windows from {len(np.unique(trials))} trials, "
         f"{len(raws)} recording(s), classes {sorted(str(c) for c in set(y))}")
     params = dict(sfreq=sfreq, ch_names=ch_names)
     params.update(settings.ensemble)
-    model = BraveEnsemble(**params).fit(X, y, groups=trials, subject_ids=subject_ids)
+    model = BraveEnsemble(**params).fit(X, y, groups=trials, subject_ids=subject_ids,
+                                        progress=progress)
+    task.advance(description="training: scoring the test subjects" if test_raws else "training")
     metrics = {"train_seconds": round(time.perf_counter() - t0, 1),
                "train": {"n_windows": int(len(y)), "n_trials": int(len(np.unique(trials))),
                          "n_recordings": len(raws)}}
@@ -159,6 +167,8 @@ def train_bundle(raws, event_map: dict[str, str], out, settings: TrainSettings |
             for i, name in enumerate(model.members_)} if len(model.members_) > 1 else {}
         log(f"test: accuracy {metrics['test']['accuracy']:.3f} on {len(yt)} windows; "
             f"members {metrics['test_members']}")
+        task.advance(description="training")
+    task.close()
     meta = {"ica_matrix": ica_matrix, "ica": ica_info, "event_map": event_map,
             "filters": {"band": list(settings.band), "notch": settings.notch,
                         "order": settings.filter_order, "kind": "StreamingFilter (causal Butterworth SOS)"},

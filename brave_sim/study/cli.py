@@ -8,13 +8,21 @@ import time
 from pathlib import Path
 
 from brave_sim.errors import BraveError
+from brave_sim.progress import Progress, add_quiet_flag
+
+EXAMPLE = """\
+example (3 x 3 gains, 2 seeds, 2 subjects: 36 episodes on local Ray):
+  brave sweep scenarios/sweep_simulated.toml --ka 0:0.04:3 --kh 0:0.2:3 --seeds 2 --subjects 0,1 --out runs/sweep"""
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults in the option help, the example epilog as written."""
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep", help="sweep the HITL gains K_a, K_h over seeds and subjects (headless, on Ray)",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        description=__doc__.splitlines()[0], epilog=EXAMPLE, formatter_class=_HelpFormatter)
     p.add_argument("scenario", help="scenario TOML (a [sweep] table in it gives grid defaults)")
     p.add_argument("--ka", help="K_a values: a list 0.01,0.02 or a range start:stop:count")
     p.add_argument("--kh", help="K_h values: a list 0,0.05 or a range start:stop:count")
@@ -37,6 +45,7 @@ def register(subparsers) -> None:
                    help="override a scenario key in every episode, e.g. decoder__adapt=true "
                         "or user__reaction_delay_s=0.5 (repeatable; values parsed as TOML)")
     p.add_argument("--backend", default="sim", choices=("sim",), help="arm back-end (the twin only)")
+    add_quiet_flag(p)
     p.set_defaults(func=run_sweep_command)
 
 
@@ -123,7 +132,6 @@ def decoder_window_s(scenario) -> float:
 
 def run_sweep_command(args) -> int:
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from brave_sim.study.sweep import run_sweep
 
@@ -131,17 +139,19 @@ def run_sweep_command(args) -> int:
     console = Console(stderr=True)
     mode = "serially" if args.serial else (f"on Ray at {args.ray_address}" if args.ray_address
                                            else f"on local Ray x{args.workers or os.cpu_count()}")
-    console.print(f"sweep {scenario.name}: {len(specs)} episodes {mode} -> {args.out}")
+    if not args.quiet:
+        console.print(f"sweep {scenario.name}: {len(specs)} episodes {mode} -> {args.out}")
     started = time.perf_counter()
     failures = []
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeRemainingColumn(), console=console, transient=True) as progress:
-        task = progress.add_task("episodes", total=len(specs))
+    with Progress("brave sweep", quiet=args.quiet) as progress:
+        task = progress.task(len(specs), "episodes")
 
         def on_result(row):
-            progress.advance(task)
             if row.get("error"):
                 failures.append(row)
+            task.advance(description=episode_label(row, task.completed + 1, len(specs), len(failures)))
+            if task.completed == len(specs):
+                task.close()  # the outputs are written next
 
         rows, summary = run_sweep(
             job, specs, args.out, serial=args.serial, workers=args.workers,
@@ -172,6 +182,13 @@ def run_sweep_command(args) -> int:
     if failures:
         console.print(f"[yellow]{len(failures)} episodes failed, e.g.: {failures[0]['error']}[/yellow]")
     return 1 if len(failures) == len(specs) else 0
+
+
+def episode_label(row: dict, done: int, total: int, failed: int) -> str:
+    """What the progress display says after an episode finished (episodes finish out of order)."""
+    what = (f"episode {done}/{total} K_a={float(row.get('ka', 0)):g} K_h={float(row.get('kh', 0)):g} "
+            f"seed {row.get('seed')} subject {row.get('subject')}")
+    return what + (f", {failed} failed" if failed else "")
 
 
 def decoder_label(scenario) -> str:

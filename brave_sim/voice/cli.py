@@ -1,9 +1,15 @@
 """`brave voice-eval` (measure a back-end on labelled clips) and `brave listen` (live or scripted)."""
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from brave_sim.errors import BraveError
+from brave_sim.progress import Progress, add_quiet_flag
+
+VOICE_EVAL_EXAMPLE = """\
+example (the default back-end on the development clips, at most 50 per word folder):
+  brave voice-eval ../shared/data/speech --limit 50 --out runs/voice"""
 
 
 def register(subparsers) -> None:
@@ -12,7 +18,8 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("voice-eval", help="measure a voice back-end on a folder of word folders",
                               description="Per-word accuracy, confusion matrix, false accepts and latency "
-                                          "on a Speech Commands style folder.")
+                                          "on a Speech Commands style folder.",
+                              epilog=VOICE_EVAL_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("dir", type=Path, help="folder with one sub-folder per word, _unknown_ and _silence_")
     p.add_argument("--out", type=Path, default=None, help="write voice_eval.json and confusion.png here")
     p.add_argument("--backend", default=DEFAULT_BACKEND, choices=BACKENDS)
@@ -21,6 +28,7 @@ def register(subparsers) -> None:
     p.add_argument("--all-noise", action="store_true",
                    help="count every _silence_ file (before round 7), not only the test noise files of a "
                         "back-end with a split")
+    add_quiet_flag(p)
     p.set_defaults(func=voice_eval)
 
     q = subparsers.add_parser("listen", help="recognise voice commands from a microphone, WAV files or a script",
@@ -46,7 +54,8 @@ def voice_eval(args) -> int:
     if args.limit is not None and args.limit < 1:
         raise BraveError("--limit must be at least 1.")
     recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir)
-    result = evaluate(args.dir, recognizer, args.limit, all_noise=args.all_noise)
+    with Progress("brave voice-eval", quiet=args.quiet) as progress:
+        result = evaluate(args.dir, recognizer, args.limit, all_noise=args.all_noise, progress=progress)
     print(format_report(result))
     if args.out:
         for path in write_report(result, args.out):

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.progress import tasks_of
 from brave_sim.voice._audio import read_wav, segments_of
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part
 from brave_sim.voice.recognizer import CommandRecognizer
@@ -53,7 +54,10 @@ def held_out_clips(clips, seen: set[str], noise_test_only: bool):
     return kept, left_speech, left_noise
 
 
-def evaluate(data_dir, recognizer: CommandRecognizer, limit: int | None = None, all_noise: bool = False) -> dict:
+def evaluate(data_dir, recognizer: CommandRecognizer, limit: int | None = None, all_noise: bool = False,
+             progress=None) -> dict:
+    """The figures of `recognizer` on the held-out clips of `data_dir` (see the module's docstring);
+    `progress` (brave_sim.progress, None: silent) counts the files."""
     vocab = recognizer.vocabulary
     seen = seen_speakers(recognizer)
     noise_test_only = has_split(recognizer) and not all_noise
@@ -61,10 +65,12 @@ def evaluate(data_dir, recognizer: CommandRecognizer, limit: int | None = None, 
     by_folder: dict[str, list] = {}
     for c in clips:
         by_folder.setdefault(c.folder, []).append(c)
+    if limit:
+        by_folder = {folder: items[:limit] for folder, items in by_folder.items()}
     rows, latencies = [], []
+    task = tasks_of(progress).task(sum(map(len, by_folder.values())), "clips")
     for folder, items in sorted(by_folder.items()):
-        if limit:
-            items = items[:limit]
+        task.update(f"clips of {folder}")
         for c in items:
             audio = read_wav(c.path)
             pieces = segments_of(audio, 1.0) if folder == SILENCE else [audio]
@@ -72,6 +78,9 @@ def evaluate(data_dir, recognizer: CommandRecognizer, limit: int | None = None, 
                 command = recognizer.recognize(piece)
                 latencies.append(recognizer.last_timing["total_s"])
                 rows.append((folder, command.word if command else None))
+            task.advance()
+    task.update("clips")
+    task.close()
     result = summarise(rows, latencies, vocab, recognizer.backend_name, excluded)
     result["excluded_noise_files"] = int(excluded_noise)
     result["noise_files"] = "test part only" if noise_test_only else "all"

@@ -50,7 +50,9 @@ def test_ray_sweep_matches_serial(serial_run, tmp_path, capsys):
     serial_out, _, _ = serial_run
     out = tmp_path / "ray"
     assert main(["sweep", CI, "--out", str(out), "--workers", "2"]) == 0
-    assert "best K_a=" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "best K_a=" in err and "\r" not in err
+    assert any(line.startswith("[brave sweep] episode") and "4/4" in line for line in err.splitlines())
     assert comparable(read_csv(out / "sweep.csv")) == comparable(read_csv(serial_out / "sweep.csv"))
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["best"]) >= {"ka", "kh", "success_rate", "ci_low", "ci_high", "median_time_s"}

@@ -30,7 +30,9 @@ def test_voice_eval_writes_json_and_png(tmp_path, speech_dir, heldout_clips, cap
     assert result["n_clips"] == {"command": 6, "non_command_speech": 5, "silence_segments": 2}
     assert 0 <= result["accuracy"] <= 1 and 0 <= result["false_accept_silence"] <= 1
     assert (out / "confusion.png").stat().st_size > 1000
-    assert "accuracy" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "accuracy" in captured.out and "[brave" not in captured.out
+    assert "[brave voice-eval] clips: 13/13" in captured.err and "\r" not in captured.err
 
 
 def test_cli_errors_exit_2(tmp_path, capsys):

@@ -1,6 +1,13 @@
-"""`brave eval`: score the ensemble, its members and two baselines on the same leak-free folds."""
+"""`brave eval`: score the ensemble, its members and two baselines on the same leak-free folds.
+
+The defaults are the README's headline configuration (docs/evaluation.md, stage loso_trial_es of
+docs/results/run_evaluations.sh): 5 folds of unseen subjects, Euclidean alignment, whole 4 s
+trials (500 samples at 125 Hz), LSTM+CNN+RF stacked by subject, epochs by early stopping on
+training subjects only.
+"""
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from pathlib import Path
@@ -11,42 +18,87 @@ from brave_sim.decode.datasets import (DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, e
                                        parse_event_map)
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
+from brave_sim.progress import Progress, add_quiet_flag
 
-DEFAULT_SWEEP = "63,100,150,200,250"
+#: The window lengths the sweep of the earlier runs used (--sweep is off by default).
+EARLIER_SWEEP = "63,100,150,200,250"
+#: Whole trials: one 500-sample (4 s at 125 Hz) window per EEGMMIDB trial.
+HEADLINE_WINDOW = 500
+
+EXAMPLE = """\
+example (the headline run: 49 EEGMMIDB subjects, 5 folds of unseen subjects):
+  brave eval --train ../shared/data/eeg/eegmmidb16 --events T1=left,T2=right --out runs/eval49
+
+the earlier defaults (within-subject folds, 1.2 s windows, no alignment, no early stopping) are
+  --protocol within --window 150 --step 25 --align none --val-fraction 0 --stack-cv trial
+  --stack-folds 4 --sweep 63,100,150,200,250 --tsne-points 1500"""
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("eval", help="cross-validate the decoder and baselines without leakage",
-                              description=__doc__)
+                              description=__doc__, epilog=EXAMPLE,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--train", nargs="+", required=True, metavar="FILE",
                    help="recordings, folders or globs (EDF/BDF/GDF/FIF) to cross-validate or train on")
     p.add_argument("--test", nargs="+", metavar="FILE", help="held-out recordings (then no CV: train -> test)")
     p.add_argument("--events", required=True, help="annotation=class map, e.g. T1=left,T2=right[,T0=rest]")
     p.add_argument("--out", required=True, type=Path, help="folder for results.json and the PNG plots")
-    p.add_argument("--protocol", choices=("within", "loso"), default="within",
-                   help="within: CV per subject grouped by trial; loso: leave subjects out")
+    p.add_argument("--protocol", choices=("within", "loso"), default="loso",
+                   help="loso (default): folds of whole subjects, tested on subjects never trained "
+                        "on; within: CV per subject grouped by trial")
     p.add_argument("--models", default="ensemble,lstm,cnn,rf,csp_lda,ts_lr")
-    p.add_argument("--folds", type=int, help="K folds (within: default 5; loso: default one per subject)")
+    p.add_argument("--folds", type=int, default=5,
+                   help="K folds (default 5); with loso, K at least the number of subjects leaves "
+                        "one subject out at a time")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--window", type=int, default=DEFAULT_WINDOW, help="window length in samples (default 150)")
-    p.add_argument("--step", type=int, default=DEFAULT_STEP, help="hop between windows in a trial (samples)")
+    p.add_argument("--window", type=int, default=HEADLINE_WINDOW,
+                   help=f"window length in samples (default {HEADLINE_WINDOW}: whole 4 s trials at "
+                        f"125 Hz; {DEFAULT_WINDOW} = the online decoder's 1.2 s)")
+    p.add_argument("--step", type=int, default=HEADLINE_WINDOW,
+                   help=f"hop between windows in a trial (samples; default {HEADLINE_WINDOW}: one "
+                        f"window per trial; {DEFAULT_STEP} before)")
     p.add_argument("--tmin", type=float, default=0.0, help="trial start after the cue (s)")
     p.add_argument("--tmax", type=float, help="trial end after the cue (s; default: annotation duration)")
     p.add_argument("--band", default="8,30", help="causal band-pass 'LO,HI' Hz applied to the recording, or none")
     p.add_argument("--channels", default="cyton",
                    help="cyton (the 16 Cyton+Daisy positions), file (the file's EEG channels) or a comma list")
     p.add_argument("--sfreq", type=float, default=125.0, help="resample to this rate (Hz)")
-    p.add_argument("--align", choices=("none", "euclidean", "riemann"), default="none",
-                   help="per-subject unsupervised re-centring of covariances (no labels used)")
+    p.add_argument("--align", choices=("none", "euclidean", "riemann"), default="euclidean",
+                   help="per-subject unsupervised re-centring of covariances (no labels used; "
+                        "default euclidean)")
     p.add_argument("--ica", action="store_true",
                    help="put every model behind the BRAVE ICA cleaning, fitted on each training fold")
     p.add_argument("--set", action="append", default=[], metavar="MODEL.PARAM=VALUE",
-                   help="model parameter, e.g. lstm.epochs=5 (repeatable; VALUE is JSON or text)")
-    p.add_argument("--sweep", default=DEFAULT_SWEEP, help="window lengths (samples) for the sweep, or none")
+                   help="model parameter, e.g. lstm.epochs=5 (repeatable; VALUE is JSON or text; "
+                        "wins over the ensemble options below)")
+    e = p.add_argument_group("ensemble", "how the ensemble trains (its lstm/cnn/rf are read off it)")
+    e.add_argument("--val-fraction", type=float, default=0.2,
+                   help="early stopping of the deep members on this share of the training "
+                        "subjects, up to 30 epochs (default 0.2; 0: off, 30 epochs)")
+    e.add_argument("--patience", type=int, default=6,
+                   help="early stopping: epochs without validation improvement (default 6)")
+    e.add_argument("--stack-cv", choices=("trial", "subject"), default="subject",
+                   help="stacking folds of whole subjects (default) or whole trials")
+    e.add_argument("--stack-folds", type=int, default=3, help="inner stacking folds (default 3)")
+    p.add_argument("--sweep", default="none",
+                   help=f"window lengths (samples) for a window sweep, e.g. {EARLIER_SWEEP} "
+                        f"(default none)")
     p.add_argument("--sweep-folds", type=int, default=2, help="folds used by the window sweep")
-    p.add_argument("--tsne-points", type=int, default=1500, help="held-out windows in the t-SNE plot (0: none)")
+    p.add_argument("--tsne-points", type=int, default=0,
+                   help="held-out windows in the t-SNE plot (default 0: none; e.g. 1500)")
     p.add_argument("--title", default="", help="a title for the plots")
+    add_quiet_flag(p)
     p.set_defaults(func=run_eval)
+
+
+def ensemble_settings(args) -> dict:
+    """The ensemble's parameters from the ensemble options (under what --set gives)."""
+    if not 0.0 <= args.val_fraction < 0.5 or args.patience < 1 or args.stack_folds < 2:
+        raise BraveError("--val-fraction must be in [0, 0.5), --patience >= 1 and --stack-folds >= 2.")
+    settings = {"cv": args.stack_folds, "stack_cv": args.stack_cv}
+    if args.val_fraction > 0:
+        settings.update(val_fraction=args.val_fraction, patience=args.patience)
+    return settings
 
 
 def parse_model_params(items) -> dict[str, dict]:
@@ -97,8 +149,7 @@ def _concat(a: TrialSet, b: TrialSet) -> TrialSet:
 
 
 def run_eval(args) -> int:
-    from brave_sim.decode.evaluate import ALL_MODELS, default_model_factories, evaluate
-    from brave_sim.decode.plots import plot_confusions, plot_sweep, plot_tsne
+    from brave_sim.decode.evaluate import ALL_MODELS
 
     event_map = parse_event_map(args.events)
     names = [m.strip() for m in args.models.split(",") if m.strip()]
@@ -109,6 +160,8 @@ def run_eval(args) -> int:
     for model in model_params:
         if model not in names:
             raise BraveError(f"--set names the model {model!r}, which is not in --models.")
+    if "ensemble" in names:
+        model_params["ensemble"] = {**ensemble_settings(args), **model_params.get("ensemble", {})}
     if args.folds is not None and args.folds < 2:
         raise BraveError("--folds must be at least 2.")
     if args.window < 8 or args.step < 1:
@@ -127,32 +180,55 @@ def run_eval(args) -> int:
     except OSError as exc:
         raise BraveError(f"cannot create the output folder {args.out} ({exc.strerror}).") from None
 
+    with Progress("brave eval", quiet=args.quiet) as progress:
+        results = _evaluate(args, names, model_params, event_map, channels, band, sweep, train_files,
+                            test_files, progress)
+    _write_and_print(args, results, event_map, band, model_params, train_files, test_files)
+    return 0
+
+
+def _evaluate(args, names, model_params, event_map, channels, band, sweep, train_files, test_files,
+              progress) -> dict:
+    from brave_sim.decode.evaluate import default_model_factories, evaluate
+
     import torch
     torch.set_num_threads(1)
     kw = dict(ch_names=channels, sfreq=args.sfreq, band=band, tmin=args.tmin, tmax=args.tmax)
-    trials = load_trials(train_files, event_map, **kw)
+    trials = load_trials(train_files, event_map, progress=progress, **kw)
     protocol, n_train = args.protocol, None
     if test_files:
-        held = load_trials(test_files, event_map, **{**kw, "tmax": args.tmax or trials.data.shape[2] / trials.sfreq + args.tmin})
+        held = load_trials(test_files, event_map, progress=progress,
+                           **{**kw, "tmax": args.tmax or trials.data.shape[2] / trials.sfreq + args.tmin})
         protocol, n_train = "holdout", len(trials)
         trials = _concat(trials, held)
+    if args.window > trials.data.shape[2]:
+        raise BraveError(f"--window {args.window} is longer than the trials ({trials.data.shape[2]} "
+                         f"samples); give a shorter --window (and --step).")
     factories = default_model_factories()
     if args.ica:
         from brave_sim.decode.evaluate import with_ica
         stride = -(-args.window // args.step)  # non-overlapping windows for the ICA fit
         factories = {name: with_ica(f, stride) for name, f in factories.items()}
     t0 = time.time()
+    quiet = {"log": lambda message: None} if args.quiet else {}
     results = evaluate(trials, {m: factories[m] for m in names}, protocol=protocol,
-                       n_folds=args.folds if args.folds or protocol != "within" else 5, seed=args.seed,
+                       n_folds=args.folds, seed=args.seed,
                        window=args.window, step=args.step, align=args.align, n_train_trials=n_train,
                        model_params=model_params, tsne_max_points=args.tsne_points, sweep_windows=sweep,
-                       sweep_folds=args.sweep_folds)
+                       sweep_folds=args.sweep_folds, progress=progress, **quiet)
+    results["wall_seconds"] = round(time.time() - t0, 1)
+    return results
+
+
+def _write_and_print(args, results, event_map, band, model_params, train_files, test_files) -> None:
+    from brave_sim.decode.plots import plot_confusions, plot_sweep, plot_tsne
+
     tsne = results.pop("_tsne_features")
     results.update(arguments={k: (v if isinstance(v, (int, float, str, list, type(None))) else str(v))
                               for k, v in vars(args).items() if k != "func"},
                    events=event_map, band=list(band) if band else None, model_params=model_params,
                    train_files=[str(p) for p in train_files], test_files=[str(p) for p in test_files],
-                   wall_seconds=round(time.time() - t0, 1))
+                   wall_seconds=results.pop("wall_seconds"))
     title = args.title or f"{results['protocol']}, {len(results['subjects'])} subject(s), align={args.align}"
     figures = {"confusion": plot_confusions(results, args.out / "confusion.png", title=title)}
     if tsne:
@@ -168,4 +244,3 @@ def run_eval(args) -> int:
         else:
             print(f"{name:9s} unavailable: {entry['reason']}")
     print(f"wrote {args.out / 'results.json'}")
-    return 0

@@ -9,13 +9,16 @@ from brave_sim.cli import main
 EVENTS = "T1=left,T2=right"
 TINY = ["--set", "ensemble.epochs=1", "--set", "ensemble.n_estimators=10", "--set", "ensemble.cv=2",
         "--set", "lstm.epochs=1", "--set", "cnn.epochs=1", "--set", "rf.n_estimators=10"]
+#: The defaults before the headline configuration became brave eval's own (round 8, issue 15).
+EARLIER = ["--protocol", "within", "--window", "150", "--step", "25", "--align", "none",
+           "--val-fraction", "0", "--stack-cv", "trial", "--stack-folds", "4"]
 
 
 @pytest.fixture(scope="module")
 def eval_run(data_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("eval")
     code = main(["eval", "--train", str(data_dir / "eeg/eegmmidb16/S002"), "--events", EVENTS, "--out", str(out),
-                 "--folds", "2", "--step", "75", "--sweep", "100,150", "--sweep-folds", "1",
+                 *EARLIER, "--folds", "2", "--step", "75", "--sweep", "100,150", "--sweep-folds", "1",
                  "--tsne-points", "120", *TINY])
     return code, out
 
@@ -77,12 +80,12 @@ def test_bad_input_is_one_sentence_and_exit_2(data_dir, tmp_path, capsys, bad, m
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
-    assert len(err.strip().splitlines()) == 1
+    assert len([line for line in err.strip().splitlines() if not line.startswith("[brave eval]")]) == 1
 
 
 def test_ica_option_fits_on_training_windows(data_dir, tmp_path):
     code = main(["eval", "--train", str(data_dir / "eeg/eegmmidb16/S002/S002R04.edf"), "--events", EVENTS,
-                 "--out", str(tmp_path), "--folds", "2", "--band", "1,40", "--ica", "--models", "csp_lda",
+                 "--out", str(tmp_path), *EARLIER, "--folds", "2", "--band", "1,40", "--ica", "--models", "csp_lda",
                  "--sweep", "none", "--tsne-points", "50"])
     assert code == 0
     results = json.loads((tmp_path / "results.json").read_text())
@@ -109,3 +112,46 @@ def test_loso_on_synthetic_fif_sessions(tmp_path):
     assert len(results["models"]["ts_lr"]["confusion"]) == 3
     for fold in results["models"]["ts_lr"]["per_fold"]:
         assert fold["fold"] in results["subjects"]
+
+
+def test_defaults_are_the_headline_configuration():
+    """README, EEGMMIDB 49 subjects, unseen subjects (docs/results/run_evaluations.sh loso_trial_es)."""
+    from brave_sim.cli import build_parser
+    from brave_sim.decode.eval_cli import ensemble_settings
+
+    args = build_parser().parse_args(["eval", "--train", "x.edf", "--events", EVENTS, "--out", "o"])
+    assert (args.protocol, args.folds, args.align, args.window, args.step) == ("loso", 5, "euclidean", 500, 500)
+    assert (args.sweep, args.tsne_points, args.models) == ("none", 0, "ensemble,lstm,cnn,rf,csp_lda,ts_lr")
+    assert ensemble_settings(args) == {"cv": 3, "stack_cv": "subject", "val_fraction": 0.2, "patience": 6}
+
+
+@pytest.fixture(scope="module")
+def three_subjects(data_dir):
+    return [str(data_dir / f"eeg/eegmmidb16/{s}/{s}R04.edf") for s in ("S002", "S003", "S004")]
+
+
+def test_a_default_run_shows_progress_lines_with_unit_counts(three_subjects, tmp_path, capsys):
+    code = main(["eval", "--train", *three_subjects, "--events", EVENTS, "--out", str(tmp_path),
+                 "--models", "ensemble,cnn,ts_lr", "--folds", "3", "--set", "ensemble.epochs=1",
+                 "--set", "ensemble.n_estimators=10"])
+    assert code == 0
+    captured = capsys.readouterr()
+    assert "\r" not in captured.err
+    progress = [line for line in captured.err.splitlines() if line.startswith("[brave eval]")]
+    assert any("reading recordings: 3/3" in line for line in progress)
+    assert any("3 folds x 3 models: 9/9" in line and "done in" in line for line in progress)
+    assert "[brave" not in captured.out and "ts_lr     accuracy" in captured.out
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert (results["protocol"], results["window"], results["align"]) == ("loso", 500, "euclidean")
+    assert results["model_params"]["ensemble"]["stack_cv"] == "subject"
+    training = results["models"]["ensemble"]["per_fold"][0]["training"]
+    assert training["final"]["cnn"]["val_by"] == "trial"   # early stopping on (2) training subjects' trials
+
+
+def test_quiet_shows_no_progress(three_subjects, tmp_path, capsys):
+    code = main(["eval", "--train", *three_subjects, "--events", EVENTS, "--out", str(tmp_path),
+                 "--models", "ts_lr", "--quiet"])
+    assert code == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert "ts_lr     accuracy" in captured.out

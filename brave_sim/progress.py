@@ -42,14 +42,14 @@ class Task:
         self.completed += n
         if description is not None:
             self.description = description
-        self.owner._changed(self, finished_unit=True)
+        self.owner._changed(self)
 
     def update(self, description: str | None = None, total: int | None = None) -> None:
         if description is not None:
             self.description = description
         if total is not None:
             self.total = total
-        self.owner._changed(self, finished_unit=False)
+        self.owner._changed(self)
 
     def elapsed_s(self) -> float:
         return (self.ended if self.ended is not None else time.monotonic()) - self.started
@@ -92,7 +92,6 @@ class Progress:
         self._rich = None
         self._ids: dict[int, int] = {}
         self._last_line = -float("inf")
-        self.started = time.monotonic()
 
     # ------------------------------------------------------------ context
     def __enter__(self) -> "Progress":
@@ -128,17 +127,8 @@ class Progress:
             self._line(task, force=True)
         return task
 
-    def log(self, message: str) -> None:
-        """A line of text that stays (above the bars on a terminal); nothing when quiet."""
-        if self.quiet:
-            return
-        if self._rich is not None:
-            self._rich.console.print(message, markup=False, highlight=False)
-        else:
-            print(message, file=self.stream or sys.stderr, flush=True)
-
     # ------------------------------------------------------------ internals
-    def _changed(self, task: Task, finished_unit: bool) -> None:
+    def _changed(self, task: Task) -> None:
         if self.quiet or task.closed:
             return
         if self._rich is not None:
@@ -208,9 +198,6 @@ class _Silent:
 
     def task(self, total=None, description=""):
         return _SilentTask()
-
-    def log(self, message: str) -> None:
-        pass
 
 
 class _SilentTask:

@@ -58,7 +58,6 @@ def test_quiet_prints_nothing_and_none_is_silent(capsys):
         task = progress.task(2, "units")
         task.advance()
         task.update("more", total=3)
-        progress.log("a message")
     assert stream.getvalue() == ""
     silent = tasks_of(None)
     with silent.task(5, "library work") as task:

@@ -165,7 +165,10 @@ class FusionRecognizer:
         return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
 
     def network_probabilities(self, samples: np.ndarray) -> np.ndarray:
-        return self._session.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
+        """The fold nets' mean softmax; a network that gives each fold net's (folds, classes) is
+        averaged here (the shipped one: fusion-embed's kws_fold_nets.onnx, one file for both)."""
+        p = self._session.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
+        return p.mean(axis=0) if p.ndim == 2 else p
 
     def decide(self, samples: np.ndarray) -> tuple[str, float]:
         """The best word and P(it is right), from the fused evidence (before the threshold)."""

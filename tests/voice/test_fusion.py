@@ -120,6 +120,8 @@ def test_fusion_files_are_hash_checked(tmp_path):
     bad = tmp_path / "fusion"
     shutil.copytree(FUSION_DIR, bad)
     meta = json.loads((bad / "fusion.json").read_text())
+    # the network is fusion-embed's fold nets, named relative to the fusion folder
+    shutil.copytree(FUSION_DIR.parent / "fusion_embed", tmp_path / "fusion_embed")
     net = bad / meta["network"]
     net.write_bytes(net.read_bytes() + b"\0")
     with pytest.raises(BraveError, match="does not match the hash"):

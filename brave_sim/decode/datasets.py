@@ -15,6 +15,7 @@ from pathlib import Path
 import mne
 import numpy as np
 
+from brave_sim.eeg.trials import label_of, trial_spans, window_starts
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS, CYTON_DAISY_SFREQ
 
@@ -165,7 +166,7 @@ def trials_from_raw(raw: mne.io.BaseRaw, event_map: dict[str, str], tmin: float 
     the end of the recording are dropped. Returns (data µV float32, labels).
     """
     ann = raw.annotations
-    wanted = [i for i, d in enumerate(ann.description) if d in event_map]
+    wanted = [i for i, d in enumerate(ann.description) if label_of(str(d), event_map) is not None]
     if not wanted:
         present = sorted(set(ann.description)) or ["none"]
         raise BraveError(f"none of the events {', '.join(event_map)} appears in "
@@ -173,34 +174,22 @@ def trials_from_raw(raw: mne.io.BaseRaw, event_map: dict[str, str], tmin: float 
                          f" (it has: {', '.join(present)}).")
     if tmax is None:
         tmax = float(min(ann.duration[i] for i in wanted))
-    sfreq = raw.info["sfreq"]
-    n_samples = int(round((tmax - tmin) * sfreq))
+    n_samples = int(round((tmax - tmin) * raw.info["sfreq"]))
     if n_samples <= 0:
         raise BraveError(f"the trial span {tmin}..{tmax} s is empty.")
     signal = raw.get_data() * _V_TO_UV
-    first = raw.first_time if ann.orig_time is not None else 0.0  # MNE's two onset conventions
-    data, labels = [], []
-    for i in wanted:
-        start = int(round((ann.onset[i] - first + tmin) * sfreq))
-        if start < 0 or start + n_samples > signal.shape[1]:
-            continue
-        data.append(signal[:, start:start + n_samples])
-        labels.append(event_map[ann.description[i]])
-    if not data:
+    spans = trial_spans(raw, event_map, tmin, tmax, stop="fixed", whole=True)
+    if not spans:
         return np.empty((0, signal.shape[0], n_samples), np.float32), np.empty(0, dtype=object)
-    return np.asarray(data, dtype=np.float32), np.asarray(labels, dtype=object)
-
-
-def window_starts(n_samples: int, window: int, step: int) -> np.ndarray:
-    """Start indices of the windows of `window` samples every `step` inside `n_samples`."""
-    if window > n_samples:
-        raise BraveError(f"a window of {window} samples is longer than the trial ({n_samples} samples).")
-    return np.arange(0, n_samples - window + 1, max(int(step), 1))
+    return (np.asarray([signal[:, t.start:t.stop] for t in spans], dtype=np.float32),
+            np.asarray([t.label for t in spans], dtype=object))
 
 
 def windows_from_trials(trials: np.ndarray, window: int = DEFAULT_WINDOW, step: int = DEFAULT_STEP):
     """(n_trials, n_ch, n_samples) -> windows (n_windows, n_ch, window) and the trial index of each."""
-    starts = window_starts(trials.shape[2], window, step)
+    if window > trials.shape[2]:
+        raise BraveError(f"a window of {window} samples is longer than the trial ({trials.shape[2]} samples).")
+    starts = window_starts(0, trials.shape[2], window, step)
     idx = starts[:, None] + np.arange(window)[None, :]
     windows = trials[:, :, idx]                       # (n_trials, n_ch, n_starts, window)
     windows = windows.transpose(0, 2, 1, 3).reshape(-1, trials.shape[1], window)

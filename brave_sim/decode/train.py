@@ -19,6 +19,7 @@ from sklearn.metrics import accuracy_score, balanced_accuracy_score, cohen_kappa
 from brave_sim.decode.bundle import save_bundle
 from brave_sim.decode.ensemble import BraveEnsemble
 from brave_sim.decode.ica import ArtifactICA
+from brave_sim.eeg.trials import trial_spans, window_starts
 from brave_sim.errors import BraveError
 
 
@@ -65,21 +66,15 @@ def trial_windows(data_uv: np.ndarray, raw: mne.io.BaseRaw, event_map: dict[str,
 
     Returns X (n, C, window) float32, y labels, trial ids (unique from `trial_offset`).
     """
-    sf = raw.info["sfreq"]
     X, y, trials = [], [], []
-    trial = trial_offset
-    first = raw.first_time if raw.annotations.orig_time is not None else 0.0
-    for ann in raw.annotations:
-        label = event_map.get(str(ann["description"]))
-        if label is None:
-            continue
-        start = int(round((ann["onset"] - first + settings.tmin) * sf))
-        stop = min(int(round((ann["onset"] - first + ann["duration"]) * sf)), data_uv.shape[1])
-        for s in range(max(start, 0), stop - settings.window + 1, settings.step):
+    # every trial counts (also one the recording's end leaves without a window): ids stay as cut
+    for trial, span in enumerate(trial_spans(raw, event_map, settings.tmin, stop="end",
+                                             min_s=None), start=trial_offset):
+        for s in window_starts(span.start, min(span.stop, data_uv.shape[1]), settings.window,
+                               settings.step):
             X.append(data_uv[:, s:s + settings.window])
-            y.append(label)
+            y.append(span.label)
             trials.append(trial)
-        trial += 1
     if not X:
         raise BraveError(f"no trial of the events {', '.join(event_map)} is long enough for a "
                          f"{settings.window}-sample window.")

@@ -9,13 +9,13 @@ from __future__ import annotations
 import logging
 import re
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import mne
 import numpy as np
 
 from brave_sim.eeg.channels import match_channels, normalise_name, standard_montage
+from brave_sim.eeg.trials import Trial, trial_spans  # noqa: F401  (Trial: re-exported)
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 
@@ -189,31 +189,9 @@ def load_recording(path, ch_names=CYTON_DAISY_CHANNELS, sfreq: float | None = 12
     return raw
 
 
-@dataclass(frozen=True)
-class Trial:
-    """A labelled stretch of a recording: samples [start, stop) of `raw`, class `label`."""
-
-    label: str
-    start: int
-    stop: int
-    description: str
-
-
 def labelled_trials(raw: mne.io.BaseRaw, label_map: dict[str, str] | None = None,
                     min_s: float = 0.5) -> list[Trial]:
     """Cut a recording into labelled trials from its annotations (names mapped by `label_map`,
     also after a BrainVision `Type/` prefix; unmapped annotations are ignored)."""
-    label_map = DEFAULT_LABEL_MAP if label_map is None else label_map
-    sf, n = raw.info["sfreq"], raw.n_times
-    out = []
-    for ann in raw.annotations:
-        desc = str(ann["description"])
-        # BrainVision files prefix the marker type ("Comment/left", "Stimulus/S  1")
-        label = label_map.get(desc, label_map.get(desc.rsplit("/", 1)[-1].strip()))
-        if label is None:
-            continue
-        start = int(round((ann["onset"] - raw.first_time) * sf))
-        stop = min(int(round(start + ann["duration"] * sf)), n)
-        if start >= 0 and stop - start >= min_s * sf:
-            out.append(Trial(label, start, stop, str(ann["description"])))
-    return out
+    return trial_spans(raw, DEFAULT_LABEL_MAP if label_map is None else label_map, stop="start",
+                       min_s=min_s)

@@ -25,6 +25,7 @@ import torch
 from safetensors.numpy import load_file as load_arrays
 from safetensors.numpy import save_file as save_arrays
 
+from brave_sim.decode.members import BUNDLED_MEMBERS
 from brave_sim.errors import BraveError
 from brave_sim.hashing import file_sha256
 
@@ -38,9 +39,6 @@ ONNX_FILE = "ensemble.onnx"
 TRUSTED_FOREST_TYPES: tuple[str, ...] = ("sklearn.tree._tree.Tree",)
 #: Documentation a bundle folder may hold unlisted (never parsed; still checked for pickles).
 DOC_FILES: tuple[str, ...] = ("MODEL_CARD.md", "README.md")
-#: Members a bundle (safetensors + skops + ONNX) can hold; "ts" needs a matrix logarithm,
-#: which ONNX has no operator for, so it runs beside the graph (numpy, arrays in safetensors).
-BUNDLED_MEMBERS = ("lstm", "cnn", "rf", "ts")
 _PICKLE_SUFFIXES = (".pkl", ".pickle", ".joblib", ".pt", ".pth", ".ckpt", ".npy.pkl", ".dill")
 
 

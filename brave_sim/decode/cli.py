@@ -7,15 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.decode.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, MEMBER_NAMES
 from brave_sim.errors import BraveError
 
-MEMBERS_HELP = ("comma-separated subset of lstm,cnn,rf,ts (default: lstm,cnn,rf, stacked; "
-                "ts = tangent space + LR, run beside the ONNX graph)")
+MEMBERS_HELP = (f"comma-separated subset of {','.join(BUNDLED_MEMBERS)} (default: "
+                f"{','.join(MEMBER_NAMES)}, stacked; ts = tangent space + LR, run beside the ONNX graph)")
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="bundle folder to write, e.g. models/NAME")
-    p.add_argument("--members", default="lstm,cnn,rf", help=MEMBERS_HELP)
+    p.add_argument("--members", default=",".join(MEMBER_NAMES), help=MEMBERS_HELP)
     p.add_argument("--epochs", type=int, default=30, help="training epochs of the nets")
     p.add_argument("--align", choices=("none", "euclidean"), default="none",
                    help="per-subject Euclidean alignment of the windows")
@@ -37,12 +38,11 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
 
 
 def _settings(args):
-    from brave_sim.decode.bundle import BUNDLED_MEMBERS
     from brave_sim.decode.train import TrainSettings
 
     members = tuple(m.strip() for m in args.members.split(",") if m.strip())
     bad = [m for m in members if m not in BUNDLED_MEMBERS]
-    if bad or not members or members == ("ts",):
+    if bad or not any(m in GRAPH_MEMBERS for m in members):
         raise BraveError(f"--members {args.members!r} must name some of {', '.join(BUNDLED_MEMBERS)} "
                          f"(ts only beside another member).")
     try:

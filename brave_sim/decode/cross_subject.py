@@ -15,6 +15,8 @@ import time
 
 import numpy as np
 
+from brave_sim.decode.members import MEMBER_NAMES
+
 
 def load_split(data_dir=None, step: int = 50, skip: int = 60):
     """(X, y, subjects, trial_ids) for training and for the held-out subjects."""
@@ -34,7 +36,7 @@ def load_split(data_dir=None, step: int = 50, skip: int = 60):
     return cut(~test), cut(test), list(held_out)
 
 
-def run(members=("lstm", "cnn", "rf"), align=None, augment=None, epochs=20, step=50) -> dict:
+def run(members=MEMBER_NAMES, align=None, augment=None, epochs=20, step=50) -> dict:
     import torch
 
     from brave_sim.decode import BraveEnsemble
@@ -59,7 +61,7 @@ def run(members=("lstm", "cnn", "rf"), align=None, augment=None, epochs=20, step
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--members", default="lstm,cnn,rf")
+    p.add_argument("--members", default=",".join(MEMBER_NAMES))
     p.add_argument("--align", choices=("none", "euclidean"), default="euclidean")
     p.add_argument("--augment", choices=("none", "mirror"), default="none")
     p.add_argument("--epochs", type=int, default=20)

@@ -19,11 +19,9 @@ from sklearn.utils.validation import check_is_fitted
 
 from brave_sim.decode.features import apply_spatial, euclidean_alignment_matrix
 from brave_sim.decode.forest import RFClassifier
+from brave_sim.decode.members import KNOWN_MEMBERS, MEMBER_NAMES
 from brave_sim.decode.nets import CNNClassifier, LSTMClassifier
 
-MEMBER_NAMES: tuple[str, ...] = ("lstm", "cnn", "rf")
-#: Every member make_member knows: the three of the paper, then the two baseline members.
-KNOWN_MEMBERS: tuple[str, ...] = MEMBER_NAMES + ("ts", "csp")
 STACK_CV = ("trial", "subject")
 
 

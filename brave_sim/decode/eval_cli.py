@@ -9,6 +9,7 @@ import numpy as np
 
 from brave_sim.decode.datasets import (DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, expand_paths, load_trials,
                                        parse_event_map)
+from brave_sim.decode.evaluate import ALL_MODELS
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 
@@ -25,7 +26,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, type=Path, help="folder for results.json and the PNG plots")
     p.add_argument("--protocol", choices=("within", "loso"), default="within",
                    help="within: CV per subject grouped by trial; loso: leave subjects out")
-    p.add_argument("--models", default="ensemble,lstm,cnn,rf,csp_lda,ts_lr")
+    p.add_argument("--models", default=",".join(ALL_MODELS))
     p.add_argument("--folds", type=int, help="K folds (within: default 5; loso: default one per subject)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--window", type=int, default=DEFAULT_WINDOW, help="window length in samples (default 150)")
@@ -97,7 +98,7 @@ def _concat(a: TrialSet, b: TrialSet) -> TrialSet:
 
 
 def run_eval(args) -> int:
-    from brave_sim.decode.evaluate import ALL_MODELS, default_model_factories, evaluate
+    from brave_sim.decode.evaluate import default_model_factories, evaluate
     from brave_sim.decode.plots import plot_confusions, plot_sweep, plot_tsne
 
     event_map = parse_event_map(args.events)

@@ -21,10 +21,11 @@ from sklearn.model_selection import StratifiedKFold
 
 from brave_sim.decode.baselines import align_per_subject, make_csp_lda, make_ts_lr
 from brave_sim.decode.datasets import DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, window_set
+from brave_sim.decode.members import MEMBER_NAMES
 from brave_sim.errors import BraveError
 
 PROTOCOLS = ("within", "loso", "holdout")
-ALL_MODELS = ("ensemble", "lstm", "cnn", "rf", "csp_lda", "ts_lr")
+ALL_MODELS = ("ensemble",) + MEMBER_NAMES + ("csp_lda", "ts_lr")
 
 #: A model factory: (sfreq, ch_names, seed) -> an unfitted scikit-learn classifier on
 #: windows (n, n_channels, n_samples) in µV.
@@ -67,9 +68,7 @@ def default_model_factories() -> dict[str, ModelFactory]:
     """The six models of the BRAVE evaluation, keyed as in results.json."""
     return {
         "ensemble": _member_factory("ensemble"),
-        "lstm": _member_factory("lstm"),
-        "cnn": _member_factory("cnn"),
-        "rf": _member_factory("rf"),
+        **{name: _member_factory(name) for name in MEMBER_NAMES},
         "csp_lda": lambda sfreq, ch_names, seed, **p: make_csp_lda(**p),
         "ts_lr": lambda sfreq, ch_names, seed, **p: make_ts_lr(seed=seed, **p),
     }
@@ -145,8 +144,6 @@ def shared_members(models: dict, model_params: dict) -> set[str]:
     if getattr(ensemble, "brave_member", None) != "ensemble" or model_params.get("ensemble", {}).get("align"):
         return set()
     ens_params = model_params.get("ensemble", {})
-    from brave_sim.decode.ensemble import MEMBER_NAMES
-
     members = set(ens_params.get("members", MEMBER_NAMES))  # only members the ensemble has
     return {name for name, f in models.items()
             if name != "ensemble" and name in members and getattr(f, "brave_member", None) == name

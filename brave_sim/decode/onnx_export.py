@@ -25,6 +25,8 @@ import torch
 from onnx import TensorProto, helper, numpy_helper
 from torch import nn
 
+from brave_sim.decode.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, NET_MEMBERS
+
 OPSET = 17
 ML_OPSET = 3
 IR_VERSION = 8
@@ -36,9 +38,9 @@ class _TorchPart(nn.Module):
     def __init__(self, ensemble):
         super().__init__()
         self.register_buffer("align", torch.tensor(ensemble.alignment_matrix_, dtype=torch.float32))
-        self.names = [n for n in ensemble.members_ if n != "ts"]  # ts runs beside the graph
+        self.names = [n for n in ensemble.members_ if n in GRAPH_MEMBERS]  # ts runs beside it
         self.nets = nn.ModuleDict({n: m.module_ for n, m in ensemble.members_.items()
-                                   if n not in ("rf", "ts")})
+                                   if n in NET_MEMBERS})
         rf = ensemble.members_.get("rf")
         csp = rf.csp_filters_ if rf is not None else np.zeros((0, ensemble.n_channels_))
         self.register_buffer("csp", torch.tensor(csp, dtype=torch.float32))
@@ -62,13 +64,11 @@ class _TorchPart(nn.Module):
 
 def export_onnx(ensemble, path: str | Path | None = None) -> onnx.ModelProto:
     """Export the fitted ensemble; writes `path` when given and returns the model."""
-    from brave_sim.decode.bundle import BUNDLED_MEMBERS
-
     unsupported = [n for n in ensemble.members_ if n not in BUNDLED_MEMBERS]
     if unsupported:
         raise ValueError(f"ONNX export covers the members {BUNDLED_MEMBERS}, not {unsupported}")
     names = list(ensemble.members_)
-    in_graph = [n for n in names if n != "ts"]
+    in_graph = [n for n in names if n in GRAPH_MEMBERS]
     if not in_graph:
         raise ValueError("ONNX export needs at least one member besides ts")
     torch_model = _torch_graph(ensemble)

@@ -16,6 +16,7 @@ import numpy as np
 
 from brave_sim.decode.datasets import (DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, expand_paths, load_trials,
                                        parse_event_map)
+from brave_sim.decode.evaluate import ALL_MODELS
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 from brave_sim.progress import Progress, add_quiet_flag
@@ -46,7 +47,7 @@ def register(subparsers) -> None:
     p.add_argument("--protocol", choices=("within", "loso"), default="loso",
                    help="loso (default): folds of whole subjects, tested on subjects never trained "
                         "on; within: CV per subject grouped by trial")
-    p.add_argument("--models", default="ensemble,lstm,cnn,rf,csp_lda,ts_lr")
+    p.add_argument("--models", default=",".join(ALL_MODELS))
     p.add_argument("--folds", type=int, default=5,
                    help="K folds (default 5); with loso, K at least the number of subjects leaves "
                         "one subject out at a time")
@@ -149,8 +150,6 @@ def _concat(a: TrialSet, b: TrialSet) -> TrialSet:
 
 
 def run_eval(args) -> int:
-    from brave_sim.decode.evaluate import ALL_MODELS
-
     event_map = parse_event_map(args.events)
     names = [m.strip() for m in args.models.split(",") if m.strip()]
     unknown = [m for m in names if m not in ALL_MODELS]

@@ -92,8 +92,24 @@ def test_shipped_lead_field_is_the_mne_forward_model():
     assert CACHE.exists()
     fresh = compute_lead_field()
     cached = cyton_lead_field()
-    assert cached.labels == fresh.labels
-    assert np.allclose(cached.gains, fresh.gains, rtol=1e-6, atol=1e-12)
+    assert cached.labels == fresh.labels and cached.ch_names == fresh.ch_names
+    # The geometry (sphere fit by least squares, sources placed from it) to a tenth of a mm.
+    assert np.allclose(cached.r0, fresh.r0, rtol=0, atol=1e-4)
+    assert abs(cached.radius - fresh.radius) < 1e-4
+    assert np.allclose(cached.positions, fresh.positions, rtol=0, atol=1e-4)
+    # The gains to the resolution of MNE's own fit, not to one CPU's digits: the Berg-Scherg
+    # parameters come from scipy's COBYLA with rhoend=1e-4, whose path depends on the BLAS, so
+    # another x86_64 machine gets gains ~1e-4 apart (moving the fitted mu by 3e-4 moves them by
+    # at most 1.5e-4, relative Frobenius). A 1e-3 bound is ~10x that, and ~170x below the
+    # smallest change of geometry the generator makes (an 8 mm source jitter moves a column by
+    # 17%); each topography (a source and orientation's column, average reference) must also
+    # keep its shape, correlation > 0.9999 (a mu shift of 3e-4 leaves 1 - r < 1e-7).
+    g_fresh = fresh.gains.reshape(len(fresh.ch_names), -1)
+    g_cached = cached.gains.reshape(len(cached.ch_names), -1)
+    assert np.linalg.norm(g_cached - g_fresh) / np.linalg.norm(g_fresh) < 1e-3
+    a, b = g_cached - g_cached.mean(0), g_fresh - g_fresh.mean(0)
+    r = (a * b).sum(0) / (np.linalg.norm(a, axis=0) * np.linalg.norm(b, axis=0))
+    assert r.min() > 0.9999
     # physics sanity: a radial dipole under C3 is seen most at C3
     i = cached.index("motor_left/0")
     g = np.abs(cached.gains[:, i] @ cached.radial(i))

@@ -20,9 +20,11 @@ def board():
         yield sim
 
 
-def run_for(backend, targets, seconds, period=0.02):
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+def run_for(backend, sim, targets, seconds, period=0.02, deadline_s=60.0):
+    """Command `targets` at 50 Hz for `seconds` of the firmware's simulated time: a busy host
+    slows simavr below real time, which must make the test slower, not the servos late."""
+    end, deadline = sim.sim_time + seconds, time.monotonic() + deadline_s
+    while sim.sim_time < end and time.monotonic() < deadline:
         backend.command(targets)
         backend.advance(period)
         time.sleep(period)
@@ -58,7 +60,7 @@ def test_commands_radians_and_reads_them_back(board):
     with SerialBackend(board.port, clock=WallClock()) as arm:
         assert arm.name == "serial"
         targets = np.array([0.4, 0.6, 0.3, 0.5, 0.7, 0.9, 1.1])
-        run_for(arm, targets, 0.7)
+        run_for(arm, board, targets, 0.7)
         state = arm.read()
         assert state.ok and state.flags["connected"] and not state.flags["moving"]
         np.testing.assert_allclose(state.positions, targets, atol=np.radians(0.1))
@@ -66,8 +68,10 @@ def test_commands_radians_and_reads_them_back(board):
 
 
 def test_faults_are_counted_in_stats(board):
-    with SerialBackend(board.port) as arm:
-        run_for(arm, np.zeros(7), 0.1)
+    # a reply window of 1 s, not the loop's 0.1 s: timeouts == 0 below means no reply was lost
+    # to the garbage, not that a busy host always answered within 100 ms
+    with SerialBackend(board.port, timeout=1.0) as arm:
+        run_for(arm, board, np.zeros(7), 0.1)
         arm.command(np.array([np.nan, 0, 0, 0, 0, 0, 0]))                # kept at the last value
         arm.command(np.array([0.0, 2.0, 0, 0, 0, 0, 0]))                  # elbow past its limit
         arm._serial.write(b"\x01\x02\x03\x00" + bytes(range(1, 200)) + b"\x00")   # garbage
@@ -75,7 +79,7 @@ def test_faults_are_counted_in_stats(board):
         bad[5] ^= 0xFF
         arm._serial.write(bytes(bad))
         time.sleep(0.05)
-        run_for(arm, np.zeros(7), 0.1)
+        run_for(arm, board, np.zeros(7), 0.1)
         stats = arm.stats()
         assert stats["non_finite_targets"] == 1
         assert stats["fw_out_of_range"] >= 1
@@ -88,7 +92,7 @@ def test_a_late_reply_to_an_earlier_request_is_dropped(board):
     """Every reply echoes its request's seq: one left over from an earlier request is counted
     and skipped, never taken for the answer to the current one."""
     with SerialBackend(board.port) as arm:
-        run_for(arm, np.zeros(7), 0.05)
+        run_for(arm, board, np.zeros(7), 0.05)
         before = arm.stats()["stale_replies"]
         arm._serial.write(p.set_targets((arm._seq + 100) & 0xFF, [900] * 7))   # its TELEMETRY comes first
         assert arm.ping(b"after")

@@ -13,9 +13,10 @@ from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 pytestmark = pytest.mark.filterwarnings("ignore:pkg_resources is deprecated")
 
 
-def _collect(src, seconds):
-    out, end = [], time.monotonic() + seconds
-    while time.monotonic() < end:
+def _collect(src, n_samples, deadline_s=30.0):
+    """Read until `n_samples` have come (a busy host only makes this take longer)."""
+    out, end = [], time.monotonic() + deadline_s
+    while sum(c.n_samples for c in out) < n_samples and time.monotonic() < end:
         time.sleep(0.05)
         out.append(src.read())
     return out
@@ -35,14 +36,16 @@ def test_synthetic_board_decimated_to_125():
     clock = WallClock()
     src = make_source("brainflow:synthetic", clock)
     try:
-        chunks = _collect(src, 1.2)
+        chunks = _collect(src, 150)
     finally:
         src.close()
     data = np.concatenate([c.data for c in chunks if c.n_samples], 1)
     ts = np.concatenate([c.timestamps for c in chunks if c.n_samples])
     assert src.info.sfreq == 125.0 and src.info.ch_names == CYTON_DAISY_CHANNELS
-    assert data.shape[0] == 16 and 60 < data.shape[1] < 250
-    assert np.median(np.diff(ts)) == pytest.approx(1 / 125, rel=0.2)
+    assert data.shape[0] == 16 and data.shape[1] >= 150
+    # the 250 Hz board decimated by 2, on the board's own sample times (not the wall clock:
+    # BrainFlow's thread catches up after a stall, so the mean rate holds on a busy host)
+    assert (len(ts) - 1) / (ts[-1] - ts[0]) == pytest.approx(125, rel=0.2)
     assert np.all(np.isfinite(data)) and data.std() > 0
     assert not any("channels" in c.faults for c in chunks)
 
@@ -60,7 +63,7 @@ def test_playback_board_plays_a_brainflow_file(tmp_path):
     DataFilter.write_file(data, str(f), "w")
     src = BrainFlowSource("playback", WallClock(), file=str(f))
     try:
-        chunks = _collect(src, 1.5)
+        chunks = _collect(src, 100)
     finally:
         src.close()
     got = np.concatenate([c.data for c in chunks if c.n_samples], 1)

@@ -55,14 +55,17 @@ def _eeg_parser():
 
 
 def test_stream_publishes_eeg_and_markers(capsys):
-    """`brave stream` in a thread of this process (LSL resolves it on the loopback)."""
+    """`brave stream` in a thread of this process (LSL resolves it on the loopback).
+
+    It streams for 8 s so that resolving both streams and opening the inlets (a second on an
+    idle host, several on a busy one) leaves markers still to come."""
     import threading
 
     import pylsl
 
     name = f"brave-cli-{uuid.uuid4().hex[:8]}"
     args = _eeg_parser().parse_args(["stream", "--source", "synthetic", "--name", name,
-                                     "--duration", "4", "--rest-s", "0.5", "--trial-s", "0.5"])
+                                     "--duration", "8", "--rest-s", "0.5", "--trial-s", "0.5"])
     result = {}
     th = threading.Thread(target=lambda: result.setdefault("rc", args.func(args)))
     th.start()

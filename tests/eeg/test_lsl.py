@@ -17,14 +17,20 @@ def _name(tag):
     return f"brave-test-{tag}-{uuid.uuid4().hex[:8]}"
 
 
-def _pull(src, seconds, push=None):
+def _pull(src, seconds, push=None, until=None):
+    """Read for `seconds`; with `until`, read until until(chunks) holds, `seconds` being only a
+    deadline, so that a busy host (a slow LSL connect) makes the test slower, not failed."""
     got, end = [], time.monotonic() + seconds
-    while time.monotonic() < end:
+    while time.monotonic() < end and not (until and until(got)):
         if push:
             push()
         time.sleep(0.02)
         got.append(src.read())
     return got
+
+
+def _samples(at_least):
+    return lambda chunks: sum(c.n_samples for c in chunks) >= at_least
 
 
 def test_unit_scale():
@@ -39,7 +45,7 @@ def test_publish_and_consume_roundtrip():
     gen = SyntheticEEG(SubjectParams(), clock, seed=1)
     name = _name("rt")
     pub = LSLPublisher(gen.info, name=name, clock=clock)
-    src = LSLSource(name, clock, timeout=5)
+    src = LSLSource(name, clock, timeout=30)
     sent = []
 
     def push():
@@ -47,7 +53,7 @@ def test_publish_and_consume_roundtrip():
         sent.append(c)
         pub.push(c)
 
-    got = [c for c in _pull(src, 1.5, push) if c.n_samples]
+    got = [c for c in _pull(src, 30, push, until=_samples(150)) if c.n_samples]
     got += [c for c in _pull(src, 0.3) if c.n_samples]
     x = np.concatenate([c.data for c in got], 1)
     s = np.concatenate([c.data for c in sent], 1)
@@ -78,9 +84,9 @@ def test_volts_float64_shuffled_lowercase_type():
         ch.append_child_value("unit", "0")
         ch.append_child_value("type", "eeg")
     outlet = pylsl.StreamOutlet(si)
-    src = LSLSource(name, clock, timeout=5)
+    src = LSLSource(name, clock, timeout=30)
     uv = np.arange(16, dtype=float) * 10.0  # channel i of the stream carries 10*i µV
-    got = _pull(src, 1.0, lambda: outlet.push_chunk([list(uv * 1e-6)] * 5))
+    got = _pull(src, 30, lambda: outlet.push_chunk([list(uv * 1e-6)] * 5), until=_samples(50))
     x = np.concatenate([c.data for c in got if c.n_samples], 1)
     expect = np.array([uv[order.index(c)] for c in CYTON_DAISY_CHANNELS])
     assert np.allclose(x, expect[:, None], atol=1e-3)
@@ -92,8 +98,8 @@ def test_unlabelled_stream_is_assumed_and_logged():
     clock = WallClock()
     name = _name("bare")
     outlet = pylsl.StreamOutlet(pylsl.StreamInfo(name, "EEG", 16, 125.0, pylsl.cf_float32, name))
-    src = LSLSource(name, clock, timeout=5)
-    got = _pull(src, 0.8, lambda: outlet.push_chunk([[20.0] * 16] * 5))
+    src = LSLSource(name, clock, timeout=30)
+    got = _pull(src, 30, lambda: outlet.push_chunk([[20.0] * 16] * 5), until=_samples(20))
     assert any(c.n_samples for c in got)
     assert any("Cyton+Daisy order" in a for a in src.assumptions)
     assert any("microvolts" in a for a in src.assumptions)  # unit guessed from the data
@@ -104,8 +110,9 @@ def test_wrong_channel_count_flagged():
     clock = WallClock()
     name = _name("8ch")
     outlet = pylsl.StreamOutlet(pylsl.StreamInfo(name, "EEG", 8, 125.0, pylsl.cf_float32, name))
-    src = MonitoredSource(LSLSource(name, clock, timeout=5), clock)
-    got = _pull(src, 0.8, lambda: outlet.push_chunk([[1.0 + np.random.rand()] * 8] * 3))
+    src = MonitoredSource(LSLSource(name, clock, timeout=30), clock)
+    got = _pull(src, 30, lambda: outlet.push_chunk([[1.0 + np.random.rand()] * 8] * 3),
+                until=_samples(12))
     flagged = [c for c in got if c.n_samples]
     assert flagged and all(c.faults.get("channels") == (8, 16) for c in flagged)
     assert all(c.data.shape[0] == 16 for c in got)
@@ -117,16 +124,19 @@ def test_stream_disappears_and_comes_back():
     name = _name("gone")
     gen = SyntheticEEG(SubjectParams(), clock, seed=2)
     pub = LSLPublisher(gen.info, name=name, clock=clock, source_id=name)
-    src = MonitoredSource(LSLSource(name, clock, timeout=5), clock)
+    src = MonitoredSource(LSLSource(name, clock, timeout=30), clock)
     src.monitor.stale_s, src.monitor.hold_s = 0.4, 0.3
-    first = _pull(src, 1.0, lambda: pub.push(gen.read()))
+    first = _pull(src, 30, lambda: pub.push(gen.read()), until=_samples(50))
     assert any(c.n_samples for c in first)
     pub.close()
     del pub
     gone = _pull(src, 1.2)
     assert "stalled" in gone[-1].faults
     pub = LSLPublisher(gen.info, name=name, clock=clock, source_id=name)
-    back = _pull(src, 6.0, lambda: pub.push(gen.read()))
+    # until data flows again and the monitor is past the gap: recovering, or healthy
+    back = _pull(src, 60, lambda: pub.push(gen.read()),
+                 until=lambda cs: any(c.n_samples for c in cs)
+                 and (cs[-1].faults == {} or "recovering" in cs[-1].faults))
     data_back = [c for c in back if c.n_samples]
     assert data_back, "the inlet did not recover"
     assert back[-1].faults == {} or "recovering" in back[-1].faults
@@ -137,6 +147,6 @@ def test_found_by_lower_case_type():
     """`lsl:` with no name takes the first stream of type EEG, or eeg as some players write it."""
     name = _name("type")
     outlet = pylsl.StreamOutlet(pylsl.StreamInfo(name, "eeg", 16, 125.0, pylsl.cf_float32, name))
-    src = LSLSource(None, WallClock(), stream_type="eeg", timeout=4)
+    src = LSLSource(None, WallClock(), stream_type="eeg", timeout=30)
     assert src.stream_name.startswith("brave-test-type-") or src.stream_name == name
     del outlet

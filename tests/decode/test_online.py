@@ -126,4 +126,6 @@ def test_batch_probabilities_are_the_per_decision_ones(tiny_bundle, engine):
     batch = dec.probabilities_of(X)
     one_by_one = np.vstack([dec._probabilities(x[None])[0] for x in X])
     assert batch.shape == (len(X), len(dec.classes))
-    assert np.allclose(batch, one_by_one, atol=1e-6)
+    # a batch of 8 and a batch of 1 may take different float32 GEMM kernels (ONNX Runtime's
+    # and torch's choice depends on the CPU): equal to 1e-5, as the ONNX export is checked
+    assert np.allclose(batch, one_by_one, atol=1e-5)

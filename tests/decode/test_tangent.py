@@ -12,8 +12,12 @@ def test_broadband_member_is_the_ts_lr_baseline(mi_windows):
     X, y, _ = mi_windows
     member = TangentSpaceClassifier().fit(X, y)
     baseline = make_ts_lr().fit(X.astype(np.float64), y)
+    # Two float paths to the same features (einsum re-centring vs pyriemann's TangentSpace),
+    # then two lbfgs fits that stop at sklearn's tol=1e-4: on another CPU the rounding may stop
+    # them an iteration apart, so probabilities agree to 1e-4, not to the last digits; another
+    # feature map or reference would move them by 1e-2 or more.
     np.testing.assert_allclose(member.predict_proba(X), baseline.predict_proba(X.astype(np.float64)),
-                               atol=1e-6)
+                               atol=1e-4)
     assert member.score(X, y) > 0.8
 
 

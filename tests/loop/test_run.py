@@ -129,11 +129,13 @@ def test_serial_backend_against_the_simulated_firmware(tmp_path):
 
     if not HARNESS.exists():
         pytest.skip("firmware simulator not built (make -C firmware)")
-    scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=2.5)
+    # 4 s of wall time: ~60 decisions at 15 Hz on an idle host; a late tick skips decisions, so
+    # the bound of 20 leaves a busy host a third of the rate (and simavr time to turn the base)
+    scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=4.0)
     with FirmwareSim("uno", build=False) as sim:
         summary = run_episode(scenario, tmp_path, seed=1, backend="serial", port=sim.port)
     assert summary["backend"] == "serial" and summary["error"] is None
-    assert summary["decisions"] >= 20  # ~15 Hz on wall time
+    assert summary["decisions"] >= 20
     arm = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()
            if '"arm"' in line]
     assert arm[-1]["positions"][0] > 0.05  # the base turned toward the cup on the real wire

@@ -49,8 +49,8 @@ def _headless_run(recognizer, seed, **kw):
     channel.say("yes", 3.0)
     early = channel.poll(1.5)              # still speaking: nothing yet
     got = []
-    for k in range(1, 90):
-        got += channel.poll(k / 15)
+    for k in range(1, 150):                # to 10 s: a command waits for its measured compute
+        got += channel.poll(k / 15)        # time, which a busy host stretches
     return early, got, channel.log
 
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from brave_sim.control.limits import JointLimits
 from brave_sim.control.poses import POSES, pose_angles
+from brave_sim.control.travel import TravelLedger
 from brave_sim.interfaces import JOINTS, Command, Decision
 
 #: Decoded steps of one label closer than this (s) are one action: a "no" cancels them all.
@@ -109,6 +110,8 @@ class HITLController:
         self._last_nudge_t = np.full(n, -np.inf)
         #: per nudge: [t, mode, sign, step used (rad)]
         self.nudge_log: list[list] = []
+        #: applied target travel per source (who moved the arm; brave_sim.control.travel)
+        self.travel = TravelLedger()
 
     @property
     def targets(self) -> np.ndarray:
@@ -151,7 +154,8 @@ class HITLController:
                 return None
             new = self._targets.copy()
             new[2:] = pose_angles(str(command.value), self.limits)
-            self._targets = self.limits.clip(new)
+            before, self._targets = self._targets, self.limits.clip(new)
+            self.travel.pose(before, self._targets)
             if self.nudge_halving and self.nudge_reset_on_pose:
                 self._reset_steps()  # a new sub-task: start coarse again
             return {"event": "pose", "t": t, "pose": command.value}
@@ -184,9 +188,10 @@ class HITLController:
             undone_t = [round(self.outcomes[i][0], 6) for _, i in steps]
             if steps:
                 self._targets = self.limits.clip(self._targets - np.sum([d for d, _ in steps], axis=0))
-                for _, i in steps:
+                for d, i in steps:
                     self.outcomes[i][2] = 0
                     self.outcomes[i][4] = True
+                    self.travel.cancel(d)
             self._veto = label
             self._runs.remove(run)
         else:
@@ -246,9 +251,10 @@ class HITLController:
         before = self._targets
         self._targets = hitl_update(before, action, self._pending_h, self.ka, self.kh,
                                     self.active_joints, self.limits)
+        with_action_only = (hitl_update(before, action, 0.0, self.ka, 0.0, self.active_joints,
+                                        self.limits) if action != 0 else before)
+        self.travel.step(before, with_action_only, self._targets)
         if action != 0:
-            with_action_only = hitl_update(before, action, 0.0, self.ka, 0.0,
-                                           self.active_joints, self.limits)
             last = self._runs[-1] if self._runs else None
             if last is None or last["label"] != label or t - last["last"] > self.run_gap_s + 1e-9:
                 last = {"label": label, "start": t, "last": t, "steps": []}  # a new action

@@ -25,7 +25,7 @@ from brave_sim.control import MODES, HITLController, JointLimits, TrajectorySmoo
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import ACTION_OF_CLASS, CLASSES, Chunk, Decision, IntentDriven
 from brave_sim.record import EventLog, RerunRecorder
-from brave_sim.report import percentiles_ms, write_summary
+from brave_sim.report import closed_loop_metrics, percentiles_ms, write_summary
 from brave_sim.scenario import Scenario, check_files, eeg_files
 from brave_sim.sim.decoder_model import SimulatedDecoder, default_confusion
 from brave_sim.sim.user import NAME as USER_NAME
@@ -629,6 +629,8 @@ class _Episode:
                                           for k, (h, n) in sorted(st["by_intent"].items())},
             **hitl_accuracy(getattr(getattr(self, "controller", None), "outcomes", []),
                             st["intents"], sc.control.ka, sc.control.kh),
+            **closed_loop_metrics(self.events.events, getattr(self, "controller", None),
+                                  getattr(self, "decoder", None)),
             "latency_ms": percentiles_ms(st["latencies"]),
             "backend": self.backend_kind,
             "seed": self.seed,

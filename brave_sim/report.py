@@ -19,6 +19,35 @@ def percentiles_ms(latencies_s: list[float]) -> dict:
             "p99": round(float(np.percentile(values, 99)), 4)}
 
 
+def decision_window_s(decoder) -> float:
+    """Seconds of EEG behind each decision: a bundle decoder's window, 1 s for the decoder model
+    (as `brave sweep` counts independent decisions)."""
+    window, sfreq = getattr(decoder, "window", None), getattr(decoder, "sfreq", None)
+    if window and sfreq:
+        return float(window) / float(sfreq)
+    return 1.0
+
+
+def closed_loop_metrics(events: list[dict], controller=None, decoder=None) -> dict:
+    """The honest decision figures and who moved the arm, for a run's summary.json: the MI bit
+    rate over independent decisions (Wolpaw's beside it), balanced accuracy, movement recall,
+    false movements per minute of rest (brave_sim.study.decisions), and the applied travel per
+    source with the decoder's share (brave_sim.control.travel)."""
+    from brave_sim.study.decisions import decision_metrics, decisions_from_events
+
+    window = decision_window_s(decoder)
+    figures = decision_metrics(*decisions_from_events(events), window_s=window)
+    out = {k: (None if isinstance(v, float) and not np.isfinite(v) else
+               (round(v, 6) if isinstance(v, float) else v)) for k, v in figures.items()}
+    out["itr_window_s"] = round(window, 6)
+    ledger = getattr(controller, "travel", None)
+    if ledger is not None:
+        share = ledger.decoder_share
+        out["travel_rad"] = ledger.as_dict()
+        out["decoder_travel_share"] = round(share, 6) if np.isfinite(share) else None
+    return out
+
+
 def comparable(summary: dict) -> dict:
     """The summary without its wall-clock fields: equal for two runs of one seed."""
     return {k: v for k, v in summary.items() if k not in WALL_CLOCK_FIELDS}
@@ -26,6 +55,10 @@ def comparable(summary: dict) -> dict:
 
 def write_summary(path: Path, summary: dict) -> None:
     Path(path).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+
+
+def _fmt(value, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
 
 
 def human_summary(summary: dict) -> str:
@@ -47,6 +80,15 @@ def human_summary(summary: dict) -> str:
     acc = summary.get("online_accuracy")
     lines.append(f"  decisions       {summary['decisions']} by {summary['decoder']}, online accuracy "
                  + (f"{acc:.2f}" if acc is not None else "n/a"))
+    if summary.get("itr_mi_bits_per_min") is not None:
+        lines.append(f"  honest figures  {_fmt(summary.get('itr_mi_bits_per_min'), '.1f')} bits/min "
+                     f"(mutual information, {summary.get('itr_decisions', 0)} independent decisions), "
+                     f"balanced accuracy {_fmt(summary.get('balanced_online_accuracy'), '.2f')}, "
+                     f"movement recall {_fmt(summary.get('movement_recall'), '.2f')}, "
+                     f"{_fmt(summary.get('false_movements_per_min'), '.1f')} false movements/min at rest")
+    if "decoder_travel_share" in summary:
+        lines.append(f"  who moved it    decoder {_fmt(summary.get('decoder_travel_share'), '.0%')} "
+                     "of the joint travel")
     lat = summary.get("latency_ms") or {}
     if lat.get("p50") is not None:
         lines.append(f"  decision latency p50 {lat['p50']:.3f} ms, p99 {lat['p99']:.3f} ms")

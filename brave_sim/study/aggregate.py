@@ -1,11 +1,14 @@
 """From per-episode rows to per-gain cells, the best gains and the study summary (with CIs)."""
 from __future__ import annotations
 
+import json
 import math
 from collections import defaultdict
 
 import numpy as np
 
+from brave_sim.control.travel import decoder_share
+from brave_sim.study.decisions import pooled_itr
 from brave_sim.study.metrics import bootstrap_interval, wilson_interval
 from brave_sim.study.session import pooled_hitl_gain
 
@@ -30,6 +33,59 @@ def _mean(values) -> float:
 def _median(values) -> float:
     vals = _finite(values)
     return float(np.median(vals)) if vals else math.nan
+
+
+#: The honest decision and travel figures each cell, `best` and `best_with_decoder` carry.
+HONEST_KEYS = ("itr_mi_bits_per_min", "itr_mi_ci_low", "itr_mi_ci_high", "itr_mi_pooled_bits_per_min",
+               "itr_mi_pooled_bits_per_decision", "itr_mi_pooled_bias_bits_per_decision",
+               "itr_wolpaw_bits_per_min", "balanced_online_accuracy", "movement_recall",
+               "false_movements_per_min", "decoder_travel_share", "decoder_travel_share_ci_low",
+               "decoder_travel_share_ci_high", "decoder_travel_share_pooled", "honest_episodes")
+
+
+def honest_stats(rows: list[dict]) -> dict:
+    """Per cell: means over episodes (bootstrap CI of the mean for the MI bit rate and the
+    decoder's travel share), the MI bit rate of all the cell's independent decisions pooled
+    into one confusion matrix, and the pooled travel share (sum of decoder travel over all)."""
+    itr = _finite(r.get("itr_mi_bits_per_min") for r in rows)
+    share = _finite(r.get("decoder_travel_share") for r in rows)
+    counted = [(_confusion(r.get("itr_confusion")), _num(r.get("itr_minutes"))) for r in rows]
+    counted = [(c, m) for c, m in counted if c is not None and m is not None]
+    pooled = pooled_itr([c for c, _ in counted], [m for _, m in counted])
+    travel = [sum(_finite(r.get(k) for r in rows)) for k in
+              ("decoder_travel_rad", "voice_travel_rad", "pose_travel_rad")]
+    itr_ci, share_ci = bootstrap_interval(itr, np.mean), bootstrap_interval(share, np.mean)
+    return {
+        "itr_mi_bits_per_min": _mean(itr), "itr_mi_ci_low": itr_ci[0], "itr_mi_ci_high": itr_ci[1],
+        "itr_mi_pooled_bits_per_min": pooled["bits_per_min"],
+        "itr_mi_pooled_bits_per_decision": pooled["bits_per_decision"],
+        "itr_mi_pooled_bias_bits_per_decision": pooled["bias_bits_per_decision"],
+        "itr_wolpaw_bits_per_min": _mean(r.get("itr_wolpaw_bits_per_min", r.get("itr_bits_per_min"))
+                                         for r in rows),
+        "balanced_online_accuracy": _mean(r.get("balanced_online_accuracy") for r in rows),
+        "movement_recall": _mean(r.get("movement_recall") for r in rows),
+        "false_movements_per_min": _mean(r.get("false_movements_per_min") for r in rows),
+        "decoder_travel_share": _mean(share), "decoder_travel_share_ci_low": share_ci[0],
+        "decoder_travel_share_ci_high": share_ci[1],
+        "decoder_travel_share_pooled": decoder_share(*travel) if share else math.nan,
+        # episodes these figures stand on (rows written before them have none)
+        "honest_episodes": len(itr),
+    }
+
+
+def _num(value):
+    vals = _finite([value])
+    return vals[0] if vals else None
+
+
+def _confusion(value):
+    """A row's confusion matrix: a list, or its JSON text as sweep.csv holds it."""
+    if isinstance(value, str):
+        try:
+            value = json.loads(value) if value else None
+        except json.JSONDecodeError:
+            return None
+    return value if isinstance(value, (list, tuple, np.ndarray)) and len(value) else None
 
 
 def success_within(row: dict, limit_s: float | None) -> bool:
@@ -79,7 +135,9 @@ def cell_stats(rows: list[dict], limit_s: float | None = None) -> dict:
         "success_rate_any_time": sum(success_within(r, None) for r in rows) / n if n else math.nan,
         "median_time_any_s": _median(r.get("time_to_grasp_s") for r in rows if success_within(r, None)),
         "online_accuracy": _mean(r.get("online_accuracy") for r in rows),
+        # Wolpaw's (equiprobable classes, plain accuracy; kept for older readers): see HONEST_KEYS
         "itr_bits_per_min": _mean(r.get("itr_bits_per_min") for r in rows),
+        **honest_stats(rows),
         "accuracy_with_hitl": gain["with_hitl"], "accuracy_without_hitl": gain["without_hitl"],
         "hitl_gain_points": gain["points"], "hitl_gain_ci_low": gain["ci"][0],
         "hitl_gain_ci_high": gain["ci"][1],
@@ -118,7 +176,7 @@ def summarize(rows: list[dict], limit_s: float | None = None, extra: dict | None
     summary = {
         "best": {k: best[k] for k in ("ka", "kh", "success_rate", "ci_low", "ci_high", "median_time_s",
                                       "time_ci_low", "time_ci_high", "episodes", "online_accuracy",
-                                      "itr_bits_per_min")},
+                                      "itr_bits_per_min") + HONEST_KEYS},
         "episodes": len(rows),
         "errors": sum(bool(r.get("error")) for r in rows),
         "success_limit_s": limit_s,
@@ -142,7 +200,8 @@ def summarize(rows: list[dict], limit_s: float | None = None, extra: dict | None
         top = best_cell(decoder_cells)
         summary["best_with_decoder"] = {k: top[k] for k in (
             "ka", "kh", "success_rate", "ci_low", "ci_high", "median_time_s", "episodes",
-            "hitl_gain_points", "hitl_gain_ci_low", "hitl_gain_ci_high")}
+            "hitl_gain_points", "hitl_gain_ci_low", "hitl_gain_ci_high", "online_accuracy",
+            "itr_bits_per_min") + HONEST_KEYS}
     if extra:
         summary.update(extra)
     return summary

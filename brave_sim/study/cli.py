@@ -163,15 +163,30 @@ def run_sweep_command(args) -> int:
         f"best K_a={best['ka']:g} K_h={best['kh']:g}: success {best['success_rate']:.0%} "
         f"[{best['ci_low']:.0%}, {best['ci_high']:.0%}] over {best['episodes']} episodes, "
         f"median time {best['median_time_s']:.1f} s; {gain}; {len(specs)} episodes in {wall:.0f} s")
+    console.print(f"  at the best cell: {honest_line(best)}")
     top = summary.get("best_with_decoder")
     if top:
         console.print(
             f"best with the decoder moving the arm: K_a={top['ka']:g} K_h={top['kh']:g}: success "
             f"{top['success_rate']:.0%} [{top['ci_low']:.0%}, {top['ci_high']:.0%}], HITL accuracy "
             f"gain {top['hitl_gain_points']:+.1f} points")
+        console.print(f"  at that cell: {honest_line(top)}")
     if failures:
         console.print(f"[yellow]{len(failures)} episodes failed, e.g.: {failures[0]['error']}[/yellow]")
     return 1 if len(failures) == len(specs) else 0
+
+
+def honest_line(cell: dict) -> str:
+    """The honest decision figures of a cell, and who moved the arm, in one line."""
+    def num(key, spec):
+        value = cell.get(key)
+        return "n/a" if value is None or value != value else format(value, spec)
+
+    return (f"{num('itr_mi_bits_per_min', '.1f')} bits/min (mutual information; Wolpaw's "
+            f"{num('itr_wolpaw_bits_per_min', '.1f')}), balanced accuracy "
+            f"{num('balanced_online_accuracy', '.2f')}, movement recall {num('movement_recall', '.2f')}, "
+            f"{num('false_movements_per_min', '.1f')} false movements/min at rest, decoder "
+            f"{num('decoder_travel_share', '.0%')} of the joint travel")
 
 
 def decoder_label(scenario) -> str:

@@ -17,7 +17,9 @@ import numpy as np
 
 from brave_sim.study.grid import EpisodeSpec
 from brave_sim.study.hitl_replay import replay_decisions
-from brave_sim.study.metrics import cumulative_accuracy, information_transfer_rate
+from brave_sim.control.travel import decoder_share
+from brave_sim.study.decisions import decision_metrics
+from brave_sim.study.metrics import cumulative_accuracy
 from brave_sim.study.trajectory import count_drops, path_metrics, phase_windows, trajectory_from_events
 
 #: Rate of the joint-angle lines the sweep asks the loop for (overshoot needs more than 10 Hz).
@@ -56,6 +58,20 @@ def _plan(events: list[dict]) -> dict:
     return {}
 
 
+def travel_fields(summary: dict) -> dict:
+    """Who moved the arm, from the loop's applied-travel ledger (brave_sim.control.travel);
+    nan where the summary predates it."""
+    travel = summary.get("travel_rad") or {}
+    parts = [travel.get(k) for k in ("decoder_rad", "voice_rad", "pose_rad")]
+    if any(p is None for p in parts):
+        return dict(decoder_travel_rad=math.nan, voice_travel_rad=math.nan, pose_travel_rad=math.nan,
+                    decoder_cancelled_travel_rad=math.nan, decoder_travel_share=math.nan)
+    return dict(decoder_travel_rad=float(parts[0]), voice_travel_rad=float(parts[1]),
+                pose_travel_rad=float(parts[2]),
+                decoder_cancelled_travel_rad=float(travel.get("decoder_cancelled_rad", 0.0)),
+                decoder_travel_share=decoder_share(*parts))
+
+
 def measure_episode(summary: dict, events: list[dict], ka: float, kh: float,
                     itr_window_s: float = 1.0, curve_points: int = 120) -> dict:
     """Every per-episode metric of the study from the loop's summary and event log."""
@@ -83,11 +99,6 @@ def measure_episode(summary: dict, events: list[dict], ka: float, kh: float,
         else:
             row["accuracy_with_hitl"] = float(hitl[-1])
             row["hitl_gain_points"] = 100.0 * (float(hitl[-1]) - float(raw[-1]))
-        itr = information_transfer_rate(outcomes.t, outcomes.decoded, outcomes.intent,
-                                        window_s=itr_window_s, n_classes=3)
-        row["itr_bits_per_min"] = itr["bits_per_min"]
-        row["itr_decisions"] = itr["n_independent"]
-        row["itr_accuracy"] = itr["accuracy"]
         keep = np.unique(np.linspace(0, n - 1, min(n, curve_points)).round().astype(int))
         if ka != 0:  # running counts (not ratios), so episodes chain into a session exactly
             row["_curves"] = {"t": outcomes.t[keep].round(4).tolist(),
@@ -98,8 +109,10 @@ def measure_episode(summary: dict, events: list[dict], ka: float, kh: float,
                               "duration_s": float(summary.get("sim_time_s") or outcomes.t[-1])}
     else:
         row.update(accuracy_without_hitl=math.nan, accuracy_with_hitl=math.nan,
-                   hitl_gain_points=math.nan, cancelled_steps=0, itr_bits_per_min=math.nan,
-                   itr_decisions=0, itr_accuracy=math.nan)
+                   hitl_gain_points=math.nan, cancelled_steps=0)
+    # the MI bit rate (headline), Wolpaw's beside it, recall, false movements, balanced accuracy
+    row.update(decision_metrics(outcomes.t, outcomes.decoded, outcomes.intent, window_s=itr_window_s))
+    row.update(travel_fields(summary))
 
     end_t = float(summary.get("sim_time_s") or (outcomes.t[-1] if n else 0.0))
     traj = trajectory_from_events(events)

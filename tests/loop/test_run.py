@@ -35,6 +35,22 @@ def test_short_run_with_simulated_decoder_grasps_and_lifts(smoke_run):
     assert on_disk == json.loads(json.dumps(summary))
 
 
+def test_summary_holds_the_honest_figures_of_its_own_event_log(smoke_run):
+    from brave_sim.study.decisions import decision_metrics, decisions_from_events
+
+    out, summary = smoke_run
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    again = decision_metrics(*decisions_from_events(events), window_s=summary["itr_window_s"])
+    for key in ("itr_mi_bits_per_min", "balanced_online_accuracy", "false_movements_per_min"):
+        assert summary[key] == pytest.approx(again[key], abs=1e-5)
+    assert 0.0 <= summary["itr_mi_bits_per_decision"] <= 1.585
+    assert summary["itr_wolpaw_bits_per_min"] == summary["itr_bits_per_min"]
+    travel = summary["travel_rad"]
+    moved = travel["decoder_rad"] + travel["voice_rad"] + travel["pose_rad"]
+    assert moved > 0 and summary["decoder_travel_share"] == pytest.approx(travel["decoder_rad"] / moved,
+                                                                          abs=1e-5)
+
+
 def test_event_log_is_json_lines_with_the_story(smoke_run):
     out, _ = smoke_run
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]

@@ -111,3 +111,26 @@ def test_voice_alone_best_names_the_best_decoder_cell_beside_it(tmp_path):
     assert (tmp_path / "hitl_accuracy.png").is_file()
     plain = summarize(fake_rows(np.random.default_rng(1)), 30.0)
     assert "best_with_decoder" not in plain
+
+
+def test_cells_carry_the_honest_figures_pooled_and_averaged():
+    # two episodes of one cell: one decodes perfectly, one always idle; travel 1:3 and 0:1 rad
+    perfect = [[10, 0, 0], [0, 10, 0], [0, 0, 10]]
+    idle = [[0, 0, 10], [0, 0, 10], [0, 0, 10]]
+    rows = [{"ka": 0.01, "kh": 0.1, "success": 1, "time_to_grasp_s": 10.0, "error": "",
+             "itr_mi_bits_per_min": 30 * math.log2(3), "itr_confusion": json.dumps(perfect),
+             "itr_minutes": 1.0, "decoder_travel_share": 0.25, "decoder_travel_rad": 1.0,
+             "voice_travel_rad": 3.0, "pose_travel_rad": 0.0, "movement_recall": 1.0},
+            {"ka": 0.01, "kh": 0.1, "success": 1, "time_to_grasp_s": 12.0, "error": "",
+             "itr_mi_bits_per_min": 0.0, "itr_confusion": idle, "itr_minutes": 1.0,
+             "decoder_travel_share": 0.0, "decoder_travel_rad": 0.0, "voice_travel_rad": 1.0,
+             "pose_travel_rad": 0.0, "movement_recall": 0.0}]
+    cell = gain_cells(rows)[0]
+    assert cell["itr_mi_bits_per_min"] == pytest.approx(15 * math.log2(3))
+    assert 0 < cell["itr_mi_pooled_bits_per_min"] < cell["itr_mi_bits_per_min"]
+    assert cell["decoder_travel_share"] == pytest.approx(0.125)
+    assert cell["decoder_travel_share_pooled"] == pytest.approx(1.0 / 5.0)
+    assert cell["movement_recall"] == pytest.approx(0.5) and cell["honest_episodes"] == 2
+    summary = summarize(rows)
+    assert summary["best"]["decoder_travel_share"] == pytest.approx(0.125)
+    assert "itr_mi_bits_per_min" in summary["best"]

@@ -43,7 +43,18 @@ def test_serial_ci_sweep_runs_real_episodes(serial_run):
         assert r["decisions"] > 0 and 0.0 <= r["online_accuracy"] <= 1.0
         assert r["decoder"] == "simulated (confusion model)"
         assert r["itr_decisions"] < r["decisions"]   # independent decisions only
+        # the honest figures: MI at most log2(3) bits a decision, the decoder's travel share
+        assert 0.0 <= r["itr_mi_bits_per_decision"] <= 1.585
+        assert 0.0 <= r["balanced_online_accuracy"] <= 1.0
+        assert 0.0 < r["decoder_travel_share"] <= 1.0     # K_a > 0 in every CI cell
     assert summary["episodes"] == 4
+    for part in [summary["best"], *summary["cells"]]:
+        assert {"itr_mi_bits_per_min", "decoder_travel_share", "movement_recall",
+                "false_movements_per_min", "balanced_online_accuracy",
+                "itr_wolpaw_bits_per_min"} <= set(part)
+    columns = read_csv(out / "sweep.csv")[0]
+    assert {"itr_mi_bits_per_min", "itr_wolpaw_bits_per_min", "decoder_travel_share",
+            "movement_recall", "false_movements_per_min", "balanced_online_accuracy"} <= set(columns)
 
 
 def test_ray_sweep_matches_serial(serial_run, tmp_path, capsys):

@@ -1,7 +1,7 @@
 """`brave eval`: score the ensemble, its members and two baselines on the same leak-free folds.
 
 The defaults are the README's headline configuration (docs/evaluation.md, stage loso_trial_es of
-docs/results/run_evaluations.sh): 5 folds of unseen subjects, Euclidean alignment, whole 4 s
+research/decoder/run_evaluations.sh): 5 folds of unseen subjects, Euclidean alignment, whole 4 s
 trials (500 samples at 125 Hz), LSTM+CNN+RF stacked by subject, epochs by early stopping on
 training subjects only.
 """

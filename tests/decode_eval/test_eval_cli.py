@@ -115,7 +115,7 @@ def test_loso_on_synthetic_fif_sessions(tmp_path):
 
 
 def test_defaults_are_the_headline_configuration():
-    """README, EEGMMIDB 49 subjects, unseen subjects (docs/results/run_evaluations.sh loso_trial_es)."""
+    """README, EEGMMIDB 49 subjects, unseen subjects (research/decoder/run_evaluations.sh loso_trial_es)."""
     from brave_sim.cli import build_parser
     from brave_sim.decode.eval_cli import ensemble_settings
 

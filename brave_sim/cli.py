@@ -17,6 +17,7 @@ SUBCOMMAND_MODULES = (
     "brave_sim.decode.cli",       # train, calibrate
     "brave_sim.decode.eval_cli",  # eval
     "brave_sim.voice.cli",        # voice-eval, listen
+    "brave_sim.voice.enrol_cli",  # voice-enroll
     "brave_sim.backends.cli",     # firmware
     "brave_sim.study.cli",        # sweep
 )

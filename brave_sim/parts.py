@@ -167,6 +167,8 @@ def make_voice(scenario: Scenario, rng: np.random.Generator, clock: Clock | None
     mod = _need("brave_sim.voice.channel", "the speech voice channel")
     options = dict(cfg.options)
     options.setdefault("seed", seed)
+    if cfg.profile:
+        options.setdefault("profile", str(scenario.resolve(cfg.profile)))
     try:
         return mod.SpeechVoiceChannel(clock=clock, **options)
     except TypeError as exc:

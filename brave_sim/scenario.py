@@ -140,6 +140,8 @@ class VoiceConfig(_Section):
     word_s: float = Field(0.6, gt=0, le=5)
     #: keyword arguments passed to the real SpeechVoiceChannel (kind = "speech")
     options: dict = Field(default_factory=dict)
+    #: speech: a voice profile folder (brave voice-enroll) whose enrolled words the recogniser hears
+    profile: Optional[str] = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -326,6 +328,10 @@ def check_files(scenario: Scenario, origin: str) -> None:
         name = getattr(scenario.voice, key) if scenario.voice.kind == "measured" else None
         if name and not scenario.resolve(name).is_file():
             raise BraveError(f"{origin}: voice.{key} file {scenario.resolve(name)} does not exist.")
+    if scenario.voice.kind == "speech" and scenario.voice.profile:
+        profile = scenario.resolve(scenario.voice.profile) / "profile.json"
+        if not profile.is_file():
+            raise BraveError(f"{origin}: voice.profile {profile.parent} holds no profile.json (brave voice-enroll).")
     for name in eeg_files(scenario.eeg.source):
         recording = scenario.resolve(name)
         if not recording.exists():

@@ -73,14 +73,15 @@ class ClipPicker:
 class SpeechVoiceChannel:
     """Simulated speech through the real recogniser; see the module doc for the timing rules.
 
-    `backend` names the recogniser's back-end when no `recognizer` is given (scenario options).
+    `backend` names the recogniser's back-end and `profile` a voice profile folder when no
+    `recognizer` is given (scenario options, voice.profile).
     """
 
     def __init__(self, recognizer: CommandRecognizer | None = None, clock: Clock | None = None,
                  seed: int = 0, clip_source: str = "speech-commands", speech_dir: Path | None = None,
                  latency_quantum_s: float = 0.1, fixed_latency_s: float | None = None,
-                 backend: str | None = None):
-        self.recognizer = recognizer or CommandRecognizer(backend or DEFAULT_BACKEND)
+                 backend: str | None = None, profile: str | Path | None = None):
+        self.recognizer = recognizer or CommandRecognizer(backend or DEFAULT_BACKEND, profile=profile)
         self.clock = clock or SimClock()
         self.picker = ClipPicker(clip_source, seed, speech_dir)
         self.latency_quantum_s = latency_quantum_s

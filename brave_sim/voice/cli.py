@@ -25,6 +25,7 @@ def register(subparsers) -> None:
     p.add_argument("--backend", default=DEFAULT_BACKEND, choices=BACKENDS)
     p.add_argument("--model-dir", type=Path, default=None, help="model folder (kws, embed, fusion, whisper)")
     p.add_argument("--limit", type=int, default=None, help="at most N clips per folder")
+    p.add_argument("--profile", type=Path, default=None, help="a voice profile (brave voice-enroll) to load")
     p.add_argument("--all-noise", action="store_true",
                    help="count every _silence_ file (before round 7), not only the test noise files of a "
                         "back-end with a split")
@@ -42,6 +43,7 @@ def register(subparsers) -> None:
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--backend", default=DEFAULT_BACKEND, choices=BACKENDS)
     q.add_argument("--model-dir", type=Path, default=None)
+    q.add_argument("--profile", type=Path, default=None, help="a voice profile (brave voice-enroll) to load")
     q.set_defaults(func=listen)
 
 
@@ -53,7 +55,7 @@ def voice_eval(args) -> int:
         raise BraveError(f"{args.dir} is not a folder.")
     if args.limit is not None and args.limit < 1:
         raise BraveError("--limit must be at least 1.")
-    recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir)
+    recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir, profile=args.profile)
     with Progress("brave voice-eval", quiet=args.quiet) as progress:
         result = evaluate(args.dir, recognizer, args.limit, all_noise=args.all_noise, progress=progress)
     print(format_report(result))
@@ -86,7 +88,7 @@ def _print(command) -> None:
 def listen(args) -> int:
     from brave_sim.voice.recognizer import CommandRecognizer
 
-    recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir)
+    recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir, profile=args.profile)
     if args.script:
         return _listen_script(recognizer, parse_script(args.script), args)
     if args.wav:

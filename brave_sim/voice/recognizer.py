@@ -27,12 +27,20 @@ class CommandRecognizer:
     measured figures), "kws" (the keyword spotter trained from scratch), "fusion", "pocketsphinx"
     or "whisper" (needs `model_dir`, a local faster-whisper model). `vad=None` skips the VAD
     (the audio is then taken to be speech). `last_timing` holds the seconds each stage took.
+    `profile`: a voice profile folder (brave voice-enroll) whose words join the vocabulary,
+    routed beside the back-end's (enrolled.EnrolledRouter).
     """
 
     def __init__(self, backend: str = DEFAULT_BACKEND, vocabulary: Vocabulary = DEFAULT,
-                 vad: SileroVAD | None | bool = True, model_dir=None):
-        self.vocabulary = vocabulary
+                 vad: SileroVAD | None | bool = True, model_dir=None, profile=None):
         self.backend = make_backend(backend, vocabulary.words, model_dir)
+        if profile is not None:
+            from brave_sim.voice.enrolled import EnrolledRouter
+            from brave_sim.voice.profile import load_profile
+            enrolled = load_profile(profile)
+            vocabulary = vocabulary.extended(enrolled.meanings)
+            self.backend = EnrolledRouter(self.backend, enrolled.matcher())
+        self.vocabulary = vocabulary
         self.backend_name = backend
         self.vad = SileroVAD() if vad is True else (vad or None)
         self.last_timing: dict[str, float] = {}

@@ -1,0 +1,365 @@
+"""Issue 16, item 2: tune the enrolment method on some words and measure it on words kept out.
+
+Run from the repository root (each step caches clip evidence in /tmp/brave_enrol):
+  python -m research.voice.enrol_eval --export-method     # tune on TUNE_WORDS, write enrol_method.json
+  python -m research.voice.enrol_eval --measure           # the figures in docs/results/voice/enrolment
+  python -m research.voice.enrol_eval --espeak            # smoke test on espeak-ng voices (not a measure)
+
+Data (all ../shared/data/speech_train, no test-set speaker; the test set ../shared/data/speech is
+never read, except its validation/train noise files, as research/voice/noise_pool.py):
+- tuning: TUNE_WORDS from the tuning speakers (speaker id even), train-part noise files;
+- measured: RESERVED `happy` (no model of the project trains on it) and the rare words as new
+  words; for several new words at once also cat/left/right/stop/go, which the default back-end
+  saw in training (so those figures measure the few-shot method on the pretrained embedding
+  alone, not the shipped combination); built-in yes/no/up/down only from the other speakers;
+  noise: the validation noise files' pool (noise_pool.make_segments).
+Enrolment clips come from k different speakers; no test clip is of an enrolment speaker.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+TRAIN = Path("../shared/data/speech_train")
+SPEECH = Path("../shared/data/speech")
+CACHE = Path("/tmp/brave_enrol")
+OUT = Path("docs/results/voice/enrolment")
+TUNE_WORDS = ("yes", "no", "up", "down", "bed")
+NEW_WORDS = ("happy", "cat", "left", "right", "stop", "go")
+RARE_WORDS = ("bird", "house", "dog", "marvin", "eight", "two", "six", "one", "four", "five")
+BUILT_IN = ("yes", "no", "up", "down", "left", "right", "stop", "go")
+KS = (1, 2, 3, 4, 5)
+TARGET_FA = 0.02
+
+
+def speaker(path: Path) -> str:
+    return path.name.split("_")[0]
+
+
+def is_tuning_speaker(s: str) -> bool:
+    return int(s, 16) % 2 == 0
+
+
+def word_clips(word: str, cap: int | None, speakers=None, seed: int = 0) -> list[Path]:
+    """Clips of `word` in speech_train (a folder word or an _unknown_ word), sorted then sampled."""
+    folder = TRAIN / word
+    paths = sorted(folder.glob("*.opus")) if folder.is_dir() else sorted((TRAIN / "_unknown_").glob(f"*_{word}.opus"))
+    if speakers is not None:
+        paths = [p for p in paths if speakers(speaker(p))]
+    if cap is not None and len(paths) > cap:
+        paths = sorted(np.random.default_rng(seed).permutation(paths)[:cap].tolist())
+    return [Path(p) for p in paths]
+
+
+def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool) -> dict:
+    """Per item (label, speaker, path or int16 audio): VAD-trimmed length, speech-embedding windows
+    and (with_default) the default back-end's (word, P) on the same trimmed speech. Cached."""
+    from brave_sim.voice._audio import read_wav
+    from brave_sim.voice.speech_embedding import SpeechEmbedding
+    from brave_sim.voice.vad import SileroVAD
+
+    h = hashlib.sha1(name.encode())
+    for label, spk, src in items:
+        h.update(f"{label}|{spk}|".encode())
+        h.update(src.tobytes() if isinstance(src, np.ndarray) else str(src).encode())
+    path = CACHE / f"{name}_{h.hexdigest()[:12]}_d{int(with_default)}.npz"
+    if not path.exists():
+        t0 = time.perf_counter()
+        vad, emb = SileroVAD(), SpeechEmbedding()
+        base = None
+        if with_default:
+            from brave_sim.voice.backends import make_backend
+            from brave_sim.voice.recognizer import DEFAULT_BACKEND
+            from brave_sim.voice.vocabulary import DEFAULT
+            base = make_backend(DEFAULT_BACKEND, DEFAULT.words)
+        n = len(items)
+        length, windows = np.zeros(n, int), np.zeros((n, 9, 96), np.float32)
+        dword, dp = np.array([""] * n, dtype=object), np.zeros(n)
+        for i, (_, _, src) in enumerate(items):
+            audio = src if isinstance(src, np.ndarray) else read_wav(src)
+            s = vad.trim(audio)
+            if s is None or len(s) == 0:
+                continue
+            length[i] = len(s)
+            windows[i] = emb.embed_utterance(s)
+            if base is not None:
+                w, p = base.transcribe(s)
+                dword[i], dp[i] = w or "", p
+        CACHE.mkdir(parents=True, exist_ok=True)
+        np.savez(path, length=length, windows=windows, dword=dword.astype(str), dp=dp)
+        print(f"{name}: {n} items, {int((length > 0).sum())} passed the VAD ({time.perf_counter() - t0:.0f} s)",
+              flush=True)
+    z = np.load(path, allow_pickle=False)
+    return {"label": np.array([i[0] for i in items]), "speaker": np.array([i[1] for i in items]),
+            "length": z["length"], "windows": z["windows"], "dword": z["dword"], "dp": z["dp"]}
+
+
+def noise_items(part: str) -> list[tuple[str, str, np.ndarray]]:
+    from brave_sim.voice.dataset import SILENCE, list_clips, noise_part
+    from research.voice.noise_pool import make_segments
+
+    files = [c.path for c in list_clips(SPEECH) if c.folder == SILENCE and noise_part(c.path, 0) == part]
+    if part == "val":
+        segs = make_segments({0: files})
+    else:  # train part: each file at three gains (the pool's mixes of 124 files would be 15,000)
+        from research.voice.noise_pool import _gain
+        from brave_sim.voice._audio import read_wav
+        segs = {"audio": [_gain(read_wav(f), db) for f in files for db in (-6.0, 0.0, 6.0)]}
+    return [("_noise_", "", a) for a in segs["audio"]]
+
+
+def draw_enrolment(ev: dict, words, k: int, rng) -> tuple[np.ndarray, set]:
+    """Indices of k clips (k different speakers, VAD-passed) of each word, and their speakers."""
+    picked, used = [], set()
+    for w in words:
+        idx = np.where((ev["label"] == w) & (ev["length"] > 0))[0]
+        speakers = rng.permutation(sorted(set(ev["speaker"][idx])))[:k]
+        picked += [int(rng.choice(idx[ev["speaker"][idx] == s])) for s in speakers]
+        used |= set(speakers)
+    return np.array(picked), used
+
+
+def decisions(matcher, ev: dict, idx: np.ndarray) -> tuple[list, np.ndarray, np.ndarray]:
+    """The matcher's (word or None, cosine, P) on items idx; VAD-stopped items are rejections."""
+    words, cos, p = [], np.zeros(len(idx)), np.zeros(len(idx))
+    for j, i in enumerate(idx):
+        if ev["length"][i] == 0:
+            words.append(None)
+            continue
+        w, cos[j], p[j] = matcher.decide(ev["windows"][i])
+        words.append(w)
+    return words, cos, p
+
+
+# ---------------------------------------------------------------- tuning (the only place settings come from)
+
+def tune_evidence() -> tuple[dict, dict]:
+    items = [(w, speaker(p), p) for w in TUNE_WORDS for p in word_clips(w, 250, is_tuning_speaker, seed=1)]
+    return evidence(items, "tune", with_default=False), evidence(noise_items("train"), "tune_noise", False)
+
+
+def logistic_1d(x: np.ndarray, y: np.ndarray, iters: int = 50) -> tuple[float, float]:
+    """P(y=1 | x) = sigmoid(a x + b), fitted by Newton's method (a tiny ridge keeps it finite)."""
+    a, b = 0.0, 0.0
+    X = np.column_stack([x, np.ones_like(x)])
+    for _ in range(iters):
+        p = 1 / (1 + np.exp(-(X @ [a, b])))
+        g = X.T @ (p - y) + 1e-3 * np.array([a, 0.0])
+        H = (X * (p * (1 - p))[:, None]).T @ X + np.diag([1e-3, 1e-9])
+        a, b = np.array([a, b]) - np.linalg.solve(H, g)
+    return float(a), float(b)
+
+
+def export_method(draws: int = 20) -> dict:
+    """Statistics, per-k thresholds (2 % false accepts on the tuning words' other speech and
+    noise) and per-k calibration, all from the tuning words and speakers; written to the package."""
+    from brave_sim.voice.enrolled import METHOD_FILE, EnrolledWords
+
+    ev, noise = tune_evidence()
+    ok = ev["length"] > 0
+    flat = ev["windows"][ok].reshape(-1, 96)
+    settings = {"mean": flat.mean(0).astype(np.float32), "std": flat.std(0).astype(np.float32)}
+    rng = np.random.default_rng(16)
+    threshold_by_k, calibration_by_k, tuning = {}, {}, {}
+    for k in KS:
+        pos_cos, pos_ok, neg_cos = [], [], []
+        for d in range(draws):
+            out = TUNE_WORDS[d % len(TUNE_WORDS)]
+            enrolled = [w for w in TUNE_WORDS if w != out]
+            picked, used = draw_enrolment(ev, enrolled, k, rng)
+            m = EnrolledWords(enrolled, ev["windows"][picked], list(ev["label"][picked]),
+                              {**settings, "threshold_by_k": {"1": -1.0}, "calibration_by_k": {"1": [1.0, 0.0]}})
+            test = np.where(ok & ~np.isin(ev["speaker"], list(used)))[0]
+            for i in test:
+                s = m.scores(ev["windows"][i])
+                j = int(np.argmax(s))
+                if ev["label"][i] == out:
+                    neg_cos.append(s[j])
+                else:
+                    pos_cos.append(s[j])
+                    pos_ok.append(m.words[j] == ev["label"][i])
+            for i in np.where(noise["length"] > 0)[0]:
+                neg_cos.append(float(np.max(m.scores(noise["windows"][i]))))
+        pos_cos, pos_ok, neg_cos = map(np.asarray, (pos_cos, pos_ok, neg_cos))
+        thr = float(np.quantile(neg_cos, 1 - TARGET_FA))
+        cos = np.concatenate([pos_cos, neg_cos])
+        right = np.concatenate([pos_ok, np.zeros(len(neg_cos), bool)]).astype(float)
+        threshold_by_k[str(k)] = thr
+        calibration_by_k[str(k)] = list(logistic_1d(cos, right))
+        tuning[str(k)] = {"right_at_threshold": float(np.mean(pos_ok & (pos_cos >= thr))),
+                          "top1": float(pos_ok.mean()), "false_accepts": float(np.mean(neg_cos >= thr)),
+                          "n_pos": int(len(pos_cos)), "n_neg": int(len(neg_cos))}
+        print(f"tuning k={k}: threshold {thr:.3f}, right {tuning[str(k)]['right_at_threshold']:.3f} "
+              f"(top-1 {pos_ok.mean():.3f}) at {tuning[str(k)]['false_accepts']:.3f} false accepts", flush=True)
+    meta = {"method": "nearest centroid, cosine of standardised mean-pooled speech-embedding windows",
+            "tuned_on": f"speech_train words {', '.join(TUNE_WORDS)}, even speaker ids (<= 250 clips a word), "
+                        "train-part noise files at -6/0/+6 dB; leave-one-word-out as other speech",
+            "command": "python -m research.voice.enrol_eval --export-method",
+            "target_false_accepts": TARGET_FA, "draws": draws,
+            "mean": [round(float(v), 6) for v in settings["mean"]], "std": [round(float(v), 6) for v in settings["std"]],
+            "threshold_by_k": threshold_by_k, "calibration_by_k": calibration_by_k, "tuning": tuning}
+    METHOD_FILE.write_text(json.dumps(meta, indent=1) + "\n")
+    print(f"wrote {METHOD_FILE}")
+    return meta
+
+
+# ---------------------------------------------------------------- measurement (settings fixed above)
+
+def measure_evidence() -> tuple[dict, dict]:
+    other = lambda s: not is_tuning_speaker(s)
+    items = [(w, speaker(p), p) for w in NEW_WORDS for p in word_clips(w, 971 if w == "happy" else 300, seed=2)]
+    items += [(w, speaker(p), p) for w in RARE_WORDS for p in word_clips(w, None)]
+    items += [(w, speaker(p), p) for w in ("yes", "no", "up", "down") for p in word_clips(w, 80, other, seed=2)]
+    return evidence(items, "measure", with_default=True), evidence(noise_items("val"), "measure_noise", True)
+
+
+def summary(values) -> dict:
+    v = np.asarray(values, float)
+    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+            "min": float(v.min()), "max": float(v.max()), "n_draws": int(len(v))}
+
+
+def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200) -> dict:
+    """The enrolment module alone: happy + 2 of cat/left/right/stop/go enrolled; the other three
+    and the rare words are other speech; noise from the validation pool."""
+    from brave_sim.voice.enrolled import EnrolledWords
+
+    acc, acc_happy, fa_speech, fa_noise = [], [], [], []
+    for _ in range(draws):
+        enrolled = ["happy"] + list(rng.choice(NEW_WORDS[1:], 2, replace=False))
+        picked, used = draw_enrolment(ev, enrolled, k, rng)
+        m = EnrolledWords(enrolled, ev["windows"][picked], list(ev["label"][picked]))
+        keep = ~np.isin(ev["speaker"], list(used))
+        right = []
+        for w in enrolled:
+            idx = np.where(keep & (ev["label"] == w))[0]
+            idx = rng.permutation(idx)[:test_cap]
+            got, _, _ = decisions(m, ev, idx)
+            right.append(np.mean([g == w for g in got]))
+        acc.append(float(np.mean(right)))
+        acc_happy.append(float(right[0]))
+        others = [w for w in NEW_WORDS + RARE_WORDS if w not in enrolled]
+        idx = np.where(keep & np.isin(ev["label"], others))[0]
+        got, _, _ = decisions(m, ev, idx)
+        fa_speech.append(float(np.mean([g is not None for g in got])))
+        got, _, _ = decisions(m, noise, np.arange(len(noise["label"])))
+        fa_noise.append(float(np.mean([g is not None for g in got])))
+    return {"right": summary(acc), "right_happy": summary(acc_happy), "false_accepts_speech": summary(fa_speech),
+            "false_accepts_noise": summary(fa_noise)}
+
+
+def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) -> dict:
+    """The shipped path: happy enrolled (meaning `open`, any meaning does) beside the default
+    back-end, routed by enrolled.route; built-in words, cat and the rare words, noise."""
+    from brave_sim.voice.enrolled import EnrolledWords, route
+
+    def routed(m, e, idx):
+        got_e, _, p_e = decisions(m, e, idx)
+        return [route(we, pe, (wd or None) if wd != "happy" else None, pd)[0]
+                for we, pe, wd, pd in zip(got_e, p_e, e["dword"][idx], e["dp"][idx])]
+
+    res = {"right_happy": [], "right_builtin": [], "right_builtin_without": [], "false_accepts_speech": [],
+           "false_accepts_speech_without": [], "false_accepts_noise": [], "false_accepts_noise_without": []}
+    for _ in range(draws):
+        picked, used = draw_enrolment(ev, ["happy"], k, rng)
+        m = EnrolledWords(["happy"], ev["windows"][picked], ["happy"] * len(picked))
+        keep = ~np.isin(ev["speaker"], list(used))
+        idx = rng.permutation(np.where(keep & (ev["label"] == "happy"))[0])[:test_cap]
+        res["right_happy"].append(np.mean([g == "happy" for g in routed(m, ev, idx)]))
+        idx = np.where(keep & np.isin(ev["label"], BUILT_IN))[0]
+        got = routed(m, ev, idx)
+        truth = ev["label"][idx]
+        res["right_builtin"].append(np.mean([g == t for g, t in zip(got, truth)]))
+        res["right_builtin_without"].append(np.mean(ev["dword"][idx] == truth))
+        idx = np.where(keep & np.isin(ev["label"], ("cat",) + RARE_WORDS))[0]
+        res["false_accepts_speech"].append(np.mean([g is not None for g in routed(m, ev, idx)]))
+        res["false_accepts_speech_without"].append(np.mean(ev["dword"][idx] != ""))
+        alln = np.arange(len(noise["label"]))
+        res["false_accepts_noise"].append(np.mean([g is not None for g in routed(m, noise, alln)]))
+        res["false_accepts_noise_without"].append(np.mean(noise["dword"] != ""))
+    return {key: summary(v) for key, v in res.items()}
+
+
+def measure(draws: int = 10) -> dict:
+    ev, noise = measure_evidence()
+    rng = np.random.default_rng(2026)
+    out = {"command": "python -m research.voice.enrol_eval --measure", "draws": draws,
+           "data": "speech_train (no test-set speaker); noise: validation noise pool of ../shared/data/speech",
+           "clips": {w: int((ev["label"] == w).sum()) for w in sorted(set(ev["label"]))},
+           "noise_segments": int(len(noise["label"])), "alone": {}, "combined": {}}
+    for k in (1, 3, 5):
+        out["alone"][str(k)] = measure_alone(ev, noise, k, draws, rng)
+        out["combined"][str(k)] = measure_combined(ev, noise, k, draws, rng)
+        a, c = out["alone"][str(k)], out["combined"][str(k)]
+        print(f"k={k} alone: right {a['right']['mean']:.3f}±{a['right']['sd']:.3f} (happy {a['right_happy']['mean']:.3f}), "
+              f"false accepts speech {a['false_accepts_speech']['mean']:.3f}±{a['false_accepts_speech']['sd']:.3f}, "
+              f"noise {a['false_accepts_noise']['mean']:.3f}", flush=True)
+        print(f"k={k} combined: happy {c['right_happy']['mean']:.3f}±{c['right_happy']['sd']:.3f}, built-in "
+              f"{c['right_builtin']['mean']:.3f} (without {c['right_builtin_without']['mean']:.3f}), false accepts "
+              f"speech {c['false_accepts_speech']['mean']:.3f} (without {c['false_accepts_speech_without']['mean']:.3f}), "
+              f"noise {c['false_accepts_noise']['mean']:.3f} (without {c['false_accepts_noise_without']['mean']:.3f})",
+              flush=True)
+    rare = {}
+    for w in RARE_WORDS:  # too few clips for a figure: enrol from all but one speaker, test on that one
+        idx = np.where((ev["label"] == w) & (ev["length"] > 0))[0]
+        rare[w] = {"clips": int(len(idx)), "speakers": int(len(set(ev["speaker"][idx])))}
+    out["rare_words"] = rare
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "enrol_eval.json").write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {OUT / 'enrol_eval.json'}")
+    return out
+
+
+def espeak_smoke(n_a: int = 5, n_b: int = 3) -> dict:
+    """Enrol the mode and pose words from espeak-ng voices A (train variants), test on voices B
+    (test variants): a smoke test of the whole path, not a measure of real speech."""
+    from brave_sim.voice._audio import espeak
+    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.dataset import load_split
+    from brave_sim.voice.enrolled import EnrolledWords
+    from research.voice.train_kws import voice_name
+
+    split = load_split(MODELS_DIR / "kws_split.json")
+    words = ("base", "arm", "elbow", "fingers", "hand", "open", "grip", "pinch", "point", "rest")
+    accents = split["espeak_accents"]
+    rng = np.random.default_rng(5)
+
+    def renders(variants, n):
+        out = []
+        for w in words:
+            for i in range(n):
+                v = voice_name(accents[i % len(accents)], variants[rng.integers(len(variants))])
+                out.append((w, v, espeak(w, v, int(rng.integers(130, 190)), int(rng.integers(30, 70)))))
+        return out
+
+    a = evidence(renders(split["espeak_variants"]["train"], n_a), "espeak_a", False)
+    b = evidence(renders(split["espeak_variants"]["test"], n_b), "espeak_b", False)
+    m = EnrolledWords(list(words), a["windows"][a["length"] > 0], list(a["label"][a["length"] > 0]))
+    got, _, _ = decisions(m, b, np.arange(len(b["label"])))
+    right = float(np.mean([g == t for g, t in zip(got, b["label"])]))
+    print(f"espeak smoke: enrolled {len(words)} words x {n_a} voices A, {right:.3f} right on {len(got)} clips of voices B")
+    return {"right": right, "n_test": len(got)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--export-method", action="store_true")
+    ap.add_argument("--measure", action="store_true")
+    ap.add_argument("--espeak", action="store_true")
+    ap.add_argument("--draws", type=int, default=10)
+    args = ap.parse_args()
+    if args.export_method:
+        export_method()
+    if args.measure:
+        measure(args.draws)
+    if args.espeak:
+        espeak_smoke()
+
+
+if __name__ == "__main__":
+    main()

@@ -23,18 +23,19 @@ def register(subparsers) -> None:
     from brave_sim.voice.enrol import MIN_CLIPS
 
     p = subparsers.add_parser("voice-enroll", help="learn a wearer's words (mode and pose words) into a voice profile",
-                              description="Few-shot enrolment on the speech embedding: each word from a few clips "
-                                          "of the wearer saying it.",
-                              epilog=EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
+                              description=__doc__.splitlines()[0], epilog=EXAMPLE,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.set_defaults(func=voice_enroll)
     p.add_argument("--words", required=True, help="comma-separated words; NEW=WORD gives a new word WORD's meaning")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--from", dest="from_dir", type=Path, help="folder of word folders: DIR/<word>/*.wav (16 kHz)")
     src.add_argument("--mic", action="store_true", help="record the clips from the input device")
     p.add_argument("--profile", type=Path, default=Path("voice_profile"), help="profile folder to write")
-    p.add_argument("--takes", type=int, default=5, help=f"--mic: clips recorded per word (at least {MIN_CLIPS})")
-    p.add_argument("--seconds", type=float, default=1.5, help="--mic: length of each recording")
-    p.add_argument("--device", default=None, help="--mic: input device (name or index, as sounddevice takes it)")
-    p.set_defaults(func=voice_enroll)
+    mic = {"--takes": (int, 5, f"clips recorded per word (at least {MIN_CLIPS})"),
+           "--seconds": (float, 1.5, "length of each recording"),
+           "--device": (str, None, "input device (name or index, as sounddevice takes it)")}
+    for flag, (kind, default, text) in mic.items():
+        p.add_argument(flag, type=kind, default=default, help=f"--mic: {text}")
 
 
 def record_clip(seconds: float, device=None):

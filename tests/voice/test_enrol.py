@@ -139,6 +139,18 @@ def test_a_new_word_takes_a_vocabulary_words_meaning(tmp_path, clips):
     shutil.copytree(folder / "pinch", work / "nip")
     assert main(["voice-enroll", "--words", "nip=pinch", "--from", str(work), "--profile", str(tmp_path / "p")]) == 0
     assert load_profile(tmp_path / "p").meanings == {"nip": ("pose", "pinch")}
+    from brave_sim.voice.channel import SpeechVoiceChannel
+    recognizer = SpeechVoiceChannel(profile=tmp_path / "p", clip_source="espeak").recognizer
+    command = recognizer.recognize(clips[2]["pinch"])
+    assert (command.word, command.kind, command.value) == ("nip", "pose", "pinch")
+
+
+def test_scenario_names_a_missing_profile(tmp_path):
+    from brave_sim.scenario import check_files, scenario_from_dict
+
+    scenario = scenario_from_dict({"voice": {"kind": "speech", "profile": "nowhere"}, "base_dir": str(tmp_path)}, "t")
+    with pytest.raises(BraveError, match="voice.profile"):
+        check_files(scenario, "t")
 
 
 @pytest.mark.parametrize("damage", ["embeddings", "json"])

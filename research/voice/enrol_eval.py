@@ -224,9 +224,10 @@ def summary(values) -> dict:
             "min": float(v.min()), "max": float(v.max()), "n_draws": int(len(v))}
 
 
-def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200) -> dict:
+def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stricter: float = 0.0) -> dict:
     """The enrolment module alone: happy + 2 of cat/left/right/stop/go enrolled; the other three
-    and the rare words are other speech; noise from the validation pool."""
+    and the rare words are other speech; noise from the validation pool. `stricter` raises every
+    threshold (for the operating curve only, read on this data: not a tuned setting)."""
     from brave_sim.voice.enrolled import EnrolledWords
 
     acc, acc_happy, fa_speech, fa_noise = [], [], [], []
@@ -234,6 +235,7 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200) -> di
         enrolled = ["happy"] + list(rng.choice(NEW_WORDS[1:], 2, replace=False))
         picked, used = draw_enrolment(ev, enrolled, k, rng)
         m = EnrolledWords(enrolled, ev["windows"][picked], list(ev["label"][picked]))
+        m.thresholds = m.thresholds + stricter
         keep = ~np.isin(ev["speaker"], list(used))
         right = []
         for w in enrolled:
@@ -285,6 +287,25 @@ def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) ->
     return {key: summary(v) for key, v in res.items()}
 
 
+def confusions(ev, k: int, draws: int, rng, top: int = 10) -> dict:
+    """Which other word is accepted as which enrolled word (happy alone, k clips): where it fails."""
+    from brave_sim.voice.enrolled import EnrolledWords
+
+    hits, totals = {}, {}
+    for _ in range(draws):
+        picked, used = draw_enrolment(ev, ["happy"], k, rng)
+        m = EnrolledWords(["happy"], ev["windows"][picked], ["happy"] * len(picked))
+        idx = np.where(~np.isin(ev["speaker"], list(used)) & (ev["label"] != "happy"))[0]
+        got, _, _ = decisions(m, ev, idx)
+        for label, g in zip(ev["label"][idx], got):
+            label = str(label)
+            totals[label] = totals.get(label, 0) + 1
+            if g is not None:
+                hits[label] = hits.get(label, 0) + 1
+    rates = {w: round(hits[w] / totals[w], 3) for w in hits}
+    return dict(sorted(rates.items(), key=lambda kv: -kv[1])[:top]) | {"_clips": {w: totals[w] // draws for w in rates}}
+
+
 def measure(draws: int = 10) -> dict:
     ev, noise = measure_evidence()
     rng = np.random.default_rng(2026)
@@ -304,6 +325,16 @@ def measure(draws: int = 10) -> dict:
               f"speech {c['false_accepts_speech']['mean']:.3f} (without {c['false_accepts_speech_without']['mean']:.3f}), "
               f"noise {c['false_accepts_noise']['mean']:.3f} (without {c['false_accepts_noise_without']['mean']:.3f})",
               flush=True)
+    # the operating curve at k = 5: thresholds raised by delta, same draws' seed; read on the
+    # measured words themselves, so it shows the trade-off, it is not a result
+    out["curve_k5_alone"] = {}
+    for delta in (0.0, 0.05, 0.1, 0.15, 0.2):
+        r = measure_alone(ev, noise, 5, draws, np.random.default_rng(5), stricter=delta)
+        out["curve_k5_alone"][f"{delta:+.2f}"] = r
+        print(f"curve k=5 alone, thresholds {delta:+.2f}: right {r['right']['mean']:.3f}, "
+              f"false accepts speech {r['false_accepts_speech']['mean']:.3f}", flush=True)
+    out["confusions_k5"] = confusions(ev, 5, draws, np.random.default_rng(6))
+    print("confusions at k = 5:", out["confusions_k5"], flush=True)
     rare = {}
     for w in RARE_WORDS:  # too few clips for a figure: enrol from all but one speaker, test on that one
         idx = np.where((ev["label"] == w) & (ev["length"] > 0))[0]

@@ -92,7 +92,9 @@ class _Episode:
         """Build every part the scenario names, then the stages of the tick around them."""
         sc = self.sc
         live_eeg = sc.eeg.source.split(":", 1)[0] in ("lsl", "brainflow")
-        self.clock: Clock = WallClock() if (self.backend_kind == "serial" or live_eeg) else SimClock()
+        live_voice = sc.voice.kind == "speech" and sc.voice.input == "mic"
+        live = self.backend_kind == "serial" or live_eeg or live_voice
+        self.clock: Clock = WallClock() if live else SimClock()
         self.backend = make_backend(self.backend_kind, sc, self.seed, self.port, self.clock)
         limits = joint_limits_for(self.backend)
         plan, twin = grasp_plan_for(self.backend, sc, self.seed)
@@ -114,7 +116,7 @@ class _Episode:
         self.eeg_in = EEGPipeline(self.source, filt, self.decoder, ev, rec, sc.record.eeg, adapting)
         self.decisions = DecisionStage(self.decoder, self.eeg_in, ev, rec, adapting=adapting,
                                        simulated=sc.decoder.kind == "simulated", threshold=sc.decoder.threshold)
-        self.voice_in = VoiceStage(self.voice, ev)
+        self.voice_in = VoiceStage(self.voice, ev, rec)
         self.control = ControlStage(controller, smoother, ev, rec)
         self.arm = ArmStage(self.backend, ev)
         self.task = TaskStage(user, self.backend, ev, sc.task.timeout_s, sc.task.linger_s)

@@ -164,6 +164,9 @@ def make_voice(scenario: Scenario, rng: np.random.Generator, clock: Clock | None
         except (OSError, ValueError, KeyError) as exc:
             raise BraveError(f"voice.eval_file {cfg.eval_file} is not a usable voice evaluation ({exc}).") from None
         return MeasuredVoiceChannel(rates, rng=rng)
+    if cfg.input == "mic":
+        live = _need("brave_sim.voice.live", "the live microphone channel")
+        return live.LiveVoiceChannel(clock, cfg.device, backend=cfg.options.get("backend"))
     mod = _need("brave_sim.voice.channel", "the speech voice channel")
     options = dict(cfg.options)
     options.setdefault("seed", seed)

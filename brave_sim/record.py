@@ -242,6 +242,10 @@ class RerunRecorder:
         self._joint_rows.append(np.concatenate([target, smoothed, actual]).astype(float))
         self._maybe_flush(t)
 
+    def voice_level(self, t: float, db: float) -> None:
+        """A live input device's loudest block of the last second, in dBFS."""
+        self._scalar("voice/level_db", t, db)
+
     def object_height(self, t: float, height: float) -> None:
         self._scalar("task/object_height", t, height)
 

@@ -102,6 +102,8 @@ def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_
         "ka": sc.control.ka,
         "kh": sc.control.kh,
         "voice_commands": voice.commands,
+        # a live input device that stopped (brave_sim.voice.live): no words heard until it came back
+        "voice_faults": voice.faults,
         **nudge_summary(controller.nudge_log, sc.control.kh, sc.control.nudge_halving),
         "mode_switches": events.count("mode"),
         "rejections": sum(1 for c in corrections if not c.accepted),
@@ -204,6 +206,8 @@ def human_summary(summary: dict) -> str:
         lines.append(f"  decision latency p50 {lat['p50']:.3f} ms, p99 {lat['p99']:.3f} ms")
     lines.append(f"  voice           {summary.get('voice_commands', 0)} commands heard, "
                  f"{summary.get('rejections', 0)} rejections, {summary.get('mode_switches', 0)} mode switches")
+    if summary.get("voice_faults"):
+        lines.append(f"  voice faults    {summary['voice_faults']} (the input device stopped; no words meanwhile)")
     if summary.get("error"):
         lines.append(f"  error           {summary['error']}")
     return "\n".join(lines)

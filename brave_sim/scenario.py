@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -140,6 +140,11 @@ class VoiceConfig(_Section):
     word_s: float = Field(0.6, gt=0, le=5)
     #: keyword arguments passed to the real SpeechVoiceChannel (kind = "speech")
     options: dict = Field(default_factory=dict)
+    #: speech: what the recogniser hears, the simulated user's real "clips" or a live input
+    #: device ("mic", through PortAudio; the run then goes in wall time, docs/voice.md)
+    input: Literal["clips", "mic"] = "clips"
+    #: mic: the input device, by index or (part of its) name; unset: the system's default
+    device: Optional[Union[int, str]] = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -147,6 +152,8 @@ class VoiceConfig(_Section):
             raise ValueError("accuracy + rejection_rate must not exceed 1")
         if self.kind == "measured" and not self.eval_file:
             raise ValueError("kind = 'measured' needs eval_file = PATH (a voice_eval.json)")
+        if self.input == "mic" and self.kind != "speech":
+            raise ValueError("input = 'mic' needs kind = 'speech'")
         return self
 
 

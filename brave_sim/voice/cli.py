@@ -35,8 +35,11 @@ def register(subparsers) -> None:
                               description="Print each recognised command with its latency from end of speech.")
     src = q.add_mutually_exclusive_group(required=True)
     src.add_argument("--wav", type=Path, nargs="+", help="WAV files (each cut into utterances by the VAD)")
-    src.add_argument("--mic", action="store_true", help="the default microphone (needs sounddevice)")
+    src.add_argument("--mic", action="store_true", help="a live input device through PortAudio (--device)")
     src.add_argument("--script", help='timed utterances, e.g. "0.5:elbow,2:up,3.5:stop" (headless)')
+    src.add_argument("--list-devices", action="store_true", help="list the input devices --device can name")
+    q.add_argument("--device", default=None,
+                   help="--mic: input device index or name (a part of it will do); default: the system's")
     q.add_argument("--clip-source", default="speech-commands", choices=("speech-commands", "espeak"))
     q.add_argument("--seconds", type=float, default=10.0, help="how long --mic listens")
     q.add_argument("--seed", type=int, default=0)
@@ -86,12 +89,18 @@ def _print(command) -> None:
 def listen(args) -> int:
     from brave_sim.voice.recognizer import CommandRecognizer
 
+    if args.device is not None and not args.mic:
+        raise BraveError("--device goes with --mic.")
+    if args.list_devices:
+        return _list_devices()
+    if args.mic and not args.seconds > 0:
+        raise BraveError("--seconds must be more than 0.")
     recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir)
     if args.script:
         return _listen_script(recognizer, parse_script(args.script), args)
     if args.wav:
         return _listen_wavs(recognizer, args.wav)
-    return _listen_mic(recognizer, args.seconds)
+    return _listen_mic(recognizer, args.seconds, args.device)
 
 
 def _listen_script(recognizer, script, args) -> int:
@@ -139,32 +148,74 @@ def _listen_wavs(recognizer, paths) -> int:
     return 0
 
 
-def _listen_mic(recognizer, seconds: float) -> int:
-    try:
-        import sounddevice
-    except (ImportError, OSError):
-        raise BraveError("listening to a microphone needs sounddevice and PortAudio "
-                         "(pip install sounddevice); use --wav or --script instead.") from None
+def _list_devices() -> int:
+    from brave_sim.voice.microphone import input_devices
+
+    devices = input_devices()
+    if not devices:
+        raise BraveError("no audio input device found (PortAudio lists none): connect a microphone "
+                         "or start the sound server.")
+    for d in devices:
+        print(f"{'*' if d['default'] else ' '} {d['index']:3d}  {d['name']}  ({d['hostapi']}, "
+              f"{d['channels']} in, {d['rate']:.0f} Hz)")
+    print("(* the default input; --device takes the index or the name)")
+    return 0
+
+
+def _listen_mic(recognizer, seconds: float, device) -> int:
+    """Listen to a live device: commands as they come, its level on a meter, faults told."""
+    import sys
+
     from brave_sim.clock import WallClock
-    from brave_sim.voice._audio import SAMPLE_RATE
     from brave_sim.voice.listener import Endpointer, VoiceListener
+    from brave_sim.voice.live import LiveInput
+    from brave_sim.voice.microphone import level_bar
 
     clock = WallClock()
     listener = VoiceListener(recognizer, clock).start()
-    endpointer = Endpointer()
+    live = LiveInput(listener.submit, clock, device, Endpointer(recognizer.vad)).start()
+    tty = sys.stdout.isatty()
+    print(f"listening for {seconds:g} s on input device {live.device_name!r} ...", flush=True)
+
+    def meter(text: str) -> None:
+        if tty:
+            print(f"\r\x1b[K{text}", end="", flush=True)
+
+    levels = told = 0
     try:
-        stream = sounddevice.InputStream(samplerate=SAMPLE_RATE, channels=1, dtype="int16", blocksize=1024)
-    except Exception as exc:  # PortAudio reports a missing device in several ways
-        raise BraveError(f"no microphone could be opened ({exc}).") from None
-    print(f"listening for {seconds:.0f} s ...", flush=True)
-    with stream:
         while clock.now() < seconds:
-            block, _ = stream.read(1024)
-            for utt in endpointer.feed(block[:, 0], clock.now()):
-                listener.submit(utt)
+            time_left = seconds - clock.now()
+            clock.sleep_until(clock.now() + min(0.1, max(0.0, time_left)))
+            for event in live.events():
+                if event["event"] == "voice_level":
+                    levels += 1
+                    if not tty and levels % 5 == 1:  # piped: a line every 5 s instead of a meter
+                        print(f"t={event['t']:7.3f} s  level {event['db_max']:.0f} dBFS", flush=True)
+                else:
+                    meter("")
+                    print(f"t={event['t']:7.3f} s  {_fault_text(event)}", flush=True)
             for command in listener.poll():
+                meter("")
                 _print(command)
-    listener.stop()
+            for _, word, t_end, _ in listener.log[told:]:
+                if word is None:
+                    meter("")
+                    print(f"t={t_end:7.3f} s  (speech, rejected)", flush=True)
+            told = len(listener.log)
+            if live.level is not None and not live.down:
+                meter(f"level {live.level:6.1f} dBFS |{level_bar(live.level)}|")
+    finally:
+        live.stop()
+        listener.stop()
+        meter("")
     for command in listener.poll():
         _print(command)
+    if live.faults:
+        print(f"{live.faults} input device fault(s) while listening", flush=True)
     return 0
+
+
+def _fault_text(event: dict) -> str:
+    if event["event"] == "voice_fault":
+        return f"input device lost: {event['message']}; retrying"
+    return "input device back, listening again"

@@ -116,6 +116,10 @@ class Endpointer:
         self.hangover = int(hangover_s * SAMPLE_RATE / FRAME)
         self.max_frames = int(max_utterance_s * SAMPLE_RATE / FRAME)
         self.pre_roll = int(pre_roll_s * SAMPLE_RATE / FRAME)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the stream so far (after a gap in it, e.g. a device that went away)."""
         self._buffer = np.zeros(0, np.int16)
         self._state = np.zeros((2, 1, 128), np.float32)
         self._context = np.zeros(CONTEXT, np.float32)

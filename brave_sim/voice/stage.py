@@ -1,7 +1,9 @@
 """The voice stage of the loop: the channel polled each tick, every word heard logged and counted.
 
-The channel is the speech channel (microphone or WAV, a real recogniser) or a voice model
-(simulated or measured rates); `voice.kind = "none"` has none and hears nothing.
+The channel is the speech channel (simulated user's clips or a live input device, a real
+recogniser) or a voice model (simulated or measured rates); `voice.kind = "none"` has none and
+hears nothing. A live device's level and faults (brave_sim.voice.live) are logged here too: a
+fault means no words until the device is back, while the rest of the loop goes on.
 """
 from __future__ import annotations
 
@@ -9,12 +11,29 @@ from __future__ import annotations
 class VoiceStage:
     """Polls the voice channel and logs what it heard."""
 
-    def __init__(self, channel, events):
-        self.channel, self.events = channel, events
+    def __init__(self, channel, events, recorder=None):
+        self.channel, self.events, self.recorder = channel, events, recorder
         self.commands = 0  # words heard, for the summary
+        self.faults = 0  # live input device faults, for the summary
 
     def poll(self, t: float) -> list:
-        return [] if self.channel is None else self.channel.poll(t)
+        if self.channel is None:
+            return []
+        device_events = getattr(self.channel, "events", None)
+        if callable(device_events):
+            for event in device_events():
+                self._device_event(event)
+        return self.channel.poll(t)
+
+    def _device_event(self, event: dict) -> None:
+        self.events.log(event)
+        if event["event"] == "voice_fault":
+            self.faults += 1
+        if self.recorder is not None:
+            if event["event"] == "voice_level":
+                self.recorder.voice_level(event["t"], event["db_max"])
+            else:
+                self.recorder.text(event["t"], "voice/device", event.get("message", event["event"]))
 
     def log(self, command, t: float) -> None:
         self.commands += 1

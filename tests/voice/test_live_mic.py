@@ -1,0 +1,187 @@
+"""The live microphone path through a real sound server: a private PulseAudio with a null sink.
+
+Real clips are played into the sink; `brave listen --mic` and a `brave run` with
+voice.input = "mic" hear them from its monitor source through PortAudio and ALSA's pulse
+plugin. Skipped only when PulseAudio cannot start on the machine.
+"""
+import json
+import os
+import queue
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from brave_sim.errors import BraveError
+from brave_sim.voice.soundserver import SoundServer
+
+ROOT = Path(__file__).resolve().parents[2]
+WORDS = ("yes", "stop", "no")
+
+
+def _server(folder: Path) -> SoundServer:
+    try:
+        return SoundServer(folder).start()
+    except BraveError as exc:
+        pytest.skip(f"the sound server cannot start on this machine: {exc}")
+
+
+@pytest.fixture(scope="module")
+def sound_server(tmp_path_factory):
+    server = _server(tmp_path_factory.mktemp("pulse"))
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def clips(heldout_clips):
+    """One held-out clip per word that the default back-end gets right offline."""
+    from brave_sim.voice import CommandRecognizer
+    from brave_sim.voice._audio import read_wav
+
+    recognizer = CommandRecognizer()
+    chosen = {}
+    for word in WORDS:
+        for path in heldout_clips(word, 10):
+            command = recognizer.recognize(read_wav(path))
+            if command is not None and command.word == word:
+                chosen[word] = path
+                break
+        assert word in chosen, f"the default back-end gets none of 10 held-out {word!r} clips right"
+    return chosen
+
+
+class _Brave:
+    """`brave ARGS` in a subprocess on the server's environment, its output read line by line."""
+
+    def __init__(self, server: SoundServer | None, *args, env: dict | None = None):
+        full_env = {**os.environ, "PYTHONPATH": str(ROOT), **(server.env if server else {}), **(env or {})}
+        self.process = subprocess.Popen([sys.executable, "-m", "brave_sim.cli", *args], cwd=ROOT,
+                                        env=full_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                        text=True)
+        self.lines: list[str] = []
+        self._new: queue.Queue = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self):
+        for line in self.process.stdout:
+            self.lines.append(line.rstrip("\n"))
+            self._new.put(line)
+
+    def wait_for(self, text: str, timeout: float = 180.0, start: int = 0) -> int:
+        """The index of the first line from `start` on that holds `text`, once printed."""
+        deadline = time.monotonic() + timeout
+        while True:
+            found = [i for i, line in enumerate(self.lines[start:], start) if text in line]
+            if found:
+                return found[0]
+            if self.process.poll() is not None and self._new.empty():
+                raise AssertionError(f"brave ended before printing {text!r}: {self.process.stderr.read()}")
+            try:
+                self._new.get(timeout=max(0.01, deadline - time.monotonic()))
+            except queue.Empty:
+                raise AssertionError(f"brave printed no {text!r} in {timeout:.0f} s: {self.lines}") from None
+
+    def finish(self, timeout: float = 180.0) -> tuple[int, str]:
+        rc = self.process.wait(timeout)
+        return rc, self.process.stderr.read()
+
+
+def _wait_for_file_event(path: Path, name: str, process, timeout: float = 240.0) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and process.poll() is None:
+        if path.exists():
+            for line in path.read_text().splitlines():
+                if line.strip() and json.loads(line).get("event") == name:
+                    return json.loads(line)
+        time.sleep(0.2)
+    raise AssertionError(f"no {name!r} event in {path} (brave ended: {process.poll() is not None})")
+
+
+def test_list_devices_shows_the_sound_server(sound_server):
+    brave = _Brave(sound_server, "listen", "--list-devices")
+    rc, err = brave.finish()
+    assert rc == 0, err
+    assert any("pulse" in line for line in brave.lines), brave.lines
+
+
+def test_listen_hears_clips_played_into_the_sound_server(sound_server, clips):
+    brave = _Brave(sound_server, "listen", "--mic", "--device", "pulse", "--seconds", "12")
+    brave.wait_for("level")  # audio is coming in from the monitor source
+    for word in WORDS:
+        sound_server.play(clips[word])
+        time.sleep(0.8)
+    rc, err = brave.finish()
+    assert rc == 0, err
+    heard = [line.split()[3] for line in brave.lines if "-> " in line and "latency" in line]
+    assert heard == list(WORDS), brave.lines
+
+
+def test_unknown_device_is_one_sentence(sound_server):
+    rc, err = _Brave(sound_server, "listen", "--mic", "--device", "no-such-device").finish()
+    assert rc == 2
+    assert err.strip().splitlines()[-1].startswith("brave: no input device is called 'no-such-device'")
+    assert "Traceback" not in err
+
+
+def test_no_device_is_one_sentence(tmp_path):
+    """No sound server and no sound card: PortAudio lists no input at all."""
+    env = {"PULSE_SERVER": f"unix:{tmp_path / 'nothing-here'}", "HOME": str(tmp_path)}
+    listing = _Brave(None, "listen", "--list-devices", env=env)
+    rc, err = listing.finish()
+    if rc == 0:
+        pytest.skip(f"this machine has an input device without a sound server: {listing.lines}")
+    rc, err = _Brave(None, "listen", "--mic", "--seconds", "1", env=env).finish()
+    assert rc == 2
+    assert err.strip().splitlines()[-1].startswith("brave: no audio input device found")
+    assert "Traceback" not in err
+
+
+def test_device_gone_mid_run_holds_voice_and_the_loop_goes_on(tmp_path, clips):
+    """A run on the live device; the sink (the device) is unloaded mid-run: the run finishes,
+    no word is heard after the fault, decisions go on, and the fault is logged and counted."""
+    server = _server(tmp_path / "pulse")
+    scenario = tmp_path / "live.toml"
+    scenario.write_text((ROOT / "scenarios" / "grasp_live_mic.toml").read_text()
+                        .replace("timeout_s = 120.0", "timeout_s = 14.0")
+                        .replace('# device = "pulse"', 'device = "pulse"'))
+    out = tmp_path / "run"
+    try:
+        brave = _Brave(server, "run", str(scenario), "--out", str(out), "--quiet")
+        _wait_for_file_event(out / "events.jsonl", "voice_level", brave.process)
+        server.play(clips["yes"])  # heard while the device works
+        time.sleep(1.0)
+        server.unload_sink()
+        fault = _wait_for_file_event(out / "events.jsonl", "voice_fault", brave.process)
+        rc, err = brave.finish(timeout=240)
+    finally:
+        server.stop()
+    assert rc in (0, 1), err  # 1: no grasp in 14 s, which is not what this test is about
+    summary = json.loads((out / "summary.json").read_text())
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines() if line]
+    assert summary["voice_faults"] >= 1 and summary["error"] is None
+    assert [e["word"] for e in events if e["event"] == "voice"] == ["yes"]
+    assert not [e for e in events if e["event"] == "voice" and e["t"] > fault["t"]]
+    assert [e for e in events if e["event"] == "decision" and e["t"] > fault["t"] + 1.0]
+    assert any(e["event"] == "voice_level" for e in events)
+
+
+def test_listen_reopens_the_device_when_the_server_comes_back(tmp_path, clips):
+    server = _server(tmp_path / "pulse")
+    try:
+        brave = _Brave(server, "listen", "--mic", "--device", "pulse", "--seconds", "30")
+        brave.wait_for("level")
+        server.stop()  # the sound server crashes
+        brave.wait_for("input device lost")
+        server.start()  # and is back, on the same socket
+        back = brave.wait_for("input device back")
+        brave.wait_for("level", start=back)
+        server.play(clips["yes"])
+        brave.wait_for("-> confirm", timeout=20, start=back)
+        brave.process.terminate()
+        brave.finish()
+    finally:
+        server.stop()

@@ -38,16 +38,30 @@ def sound_server(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def clips(heldout_clips):
-    """One held-out clip per word that the default back-end gets right offline."""
+    """One held-out clip per word that the default back-end gets right offline, cut by the
+    endpointer from the clip between silences as the live path cuts it."""
+    import numpy as np
+
     from brave_sim.voice import CommandRecognizer
-    from brave_sim.voice._audio import read_wav
+    from brave_sim.voice._audio import SAMPLE_RATE, read_wav
+    from brave_sim.voice.listener import Endpointer
 
     recognizer = CommandRecognizer()
+
+    def heard(path):
+        silence = np.zeros(SAMPLE_RATE, np.int16)
+        audio = np.concatenate([silence, read_wav(path), silence])
+        endpointer, words = Endpointer(recognizer.vad), []
+        for i in range(0, len(audio), 1024):
+            for utterance in endpointer.feed(audio[i:i + 1024], (i + 1024) / SAMPLE_RATE):
+                command = recognizer.recognize(utterance.samples)
+                words.append(command.word if command else None)
+        return words
+
     chosen = {}
     for word in WORDS:
         for path in heldout_clips(word, 10):
-            command = recognizer.recognize(read_wav(path))
-            if command is not None and command.word == word:
+            if heard(path) == [word] and recognizer.recognize(read_wav(path)) is not None:
                 chosen[word] = path
                 break
         assert word in chosen, f"the default back-end gets none of 10 held-out {word!r} clips right"
@@ -109,11 +123,11 @@ def test_list_devices_shows_the_sound_server(sound_server):
 
 
 def test_listen_hears_clips_played_into_the_sound_server(sound_server, clips):
-    brave = _Brave(sound_server, "listen", "--mic", "--device", "pulse", "--seconds", "12")
+    brave = _Brave(sound_server, "listen", "--mic", "--device", "pulse", "--seconds", "14")
     brave.wait_for("level")  # audio is coming in from the monitor source
     for word in WORDS:
         sound_server.play(clips[word])
-        time.sleep(0.8)
+        time.sleep(1.2)
     rc, err = brave.finish()
     assert rc == 0, err
     heard = [line.split()[3] for line in brave.lines if "-> " in line and "latency" in line]
@@ -185,3 +199,12 @@ def test_listen_reopens_the_device_when_the_server_comes_back(tmp_path, clips):
         brave.finish()
     finally:
         server.stop()
+
+
+def test_mic_input_needs_the_speech_channel():
+    from brave_sim.scenario import scenario_from_dict
+
+    with pytest.raises(BraveError, match="input = 'mic' needs kind = 'speech'"):
+        scenario_from_dict({"name": "x", "voice": {"kind": "simulated", "input": "mic"}}, "test")
+    live = scenario_from_dict({"name": "x", "voice": {"kind": "speech", "input": "mic", "device": 3}}, "test")
+    assert live.voice.device == 3

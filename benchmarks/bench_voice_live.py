@@ -1,0 +1,127 @@
+"""End of speech -> command through a real sound server (not a test): the live microphone path.
+
+    .venv/bin/python benchmarks/bench_voice_live.py [--clips 40] [--gap 1.2] [--backend NAME]
+
+A private PulseAudio with a null sink (brave_sim.voice.soundserver) stands in for the room: each
+clip is written into the sink through one pacat pipe kept open, so the moment it is handed to
+the server is known; LiveInput hears the sink's monitor through PortAudio and ALSA's pulse plugin,
+the Endpointer cuts the utterance, a VoiceListener recognises it. End of speech = the time the
+clip was handed over + the clip's speech offset (the last Silero VAD frame over 0.5 in the clip
+alone); command = the listener's time stamp when it emitted the command. So the figure holds
+the sound server's and PortAudio's buffers, the endpointer's hangover (0.3 s of silence before
+an utterance is closed) and recognition. Printed: p50/p95 of that, and of the listener's own
+part (endpointed end of utterance -> command). Clips: real Speech Commands words of the
+development (val) speakers of models/kws_split.json, never the test speakers; words right,
+wrong or missed are counted too (not an accuracy figure: too few clips, one speaker set).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+import numpy as np
+
+WORDS = ("yes", "no", "stop", "go", "up", "down", "left", "right")
+
+
+def percentiles(seconds) -> str:
+    ms = 1e3 * np.asarray(seconds, float)
+    return f"p50 {np.percentile(ms, 50):6.0f} ms  p95 {np.percentile(ms, 95):6.0f} ms  (n={len(ms)})"
+
+
+def speech_end_s(vad, samples) -> float:
+    """Seconds from the clip's start to the end of its last speech frame."""
+    from brave_sim.voice._audio import SAMPLE_RATE
+    from brave_sim.voice.vad import FRAME
+
+    probs = vad.frame_probabilities(samples)
+    speech = np.flatnonzero(probs >= 0.5)
+    return (speech[-1] + 1) * FRAME / SAMPLE_RATE if len(speech) else len(samples) / SAMPLE_RATE
+
+
+def pick_clips(n: int):
+    from brave_sim.paths import shared_data_dir
+    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.dataset import load_split, speaker_of
+
+    val = set(load_split(MODELS_DIR / "kws_split.json")["speakers"]["val"])
+    per_word = {w: [p for p in sorted((shared_data_dir() / "speech" / w).glob("*.wav")) if speaker_of(p) in val]
+                for w in WORDS}
+    clips, i = [], 0
+    while len(clips) < n and any(len(v) > i for v in per_word.values()):
+        clips += [(w, v[i]) for w, v in per_word.items() if len(v) > i]
+        i += 1
+    return clips[:n]
+
+
+def main() -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("--clips", type=int, default=40)
+    p.add_argument("--gap", type=float, default=1.2, help="silence after each clip, seconds")
+    p.add_argument("--backend", default=None, help="recogniser back-end (default: the shipped default)")
+    a = p.parse_args()
+
+    from brave_sim.voice.soundserver import SoundServer
+
+    server = SoundServer(tempfile.mkdtemp(prefix="brave-pulse-")).start()
+    os.environ.update(server.env)  # before PortAudio starts in this process
+    from brave_sim.clock import WallClock
+    from brave_sim.voice._audio import SAMPLE_RATE, read_wav
+    from brave_sim.voice.listener import Endpointer, VoiceListener
+    from brave_sim.voice.live import LiveInput
+    from brave_sim.voice.recognizer import DEFAULT_BACKEND, CommandRecognizer
+
+    recognizer = CommandRecognizer(a.backend or DEFAULT_BACKEND)
+    clips = pick_clips(a.clips)
+    audio = [(w, read_wav(path)) for w, path in clips]
+    offsets = [speech_end_s(recognizer.vad, x) for _, x in audio]
+    clock = WallClock()
+    listener = VoiceListener(recognizer, clock).start()
+    live = LiveInput(listener.submit, clock, "pulse", Endpointer(recognizer.vad)).start()
+    player = server.player()
+    try:
+        while live.level is None:  # audio flowing from the monitor source
+            time.sleep(0.05)
+        time.sleep(0.5)
+        played = []
+        for (word, x), offset in zip(audio, offsets):
+            t_write = clock.now()
+            player.play(x)
+            played.append((word, t_write, t_write + offset))
+            time.sleep(len(x) / SAMPLE_RATE + a.gap)
+        time.sleep(1.0)
+        commands = listener.poll()
+    finally:
+        player.close()
+        live.stop()
+        listener.stop()
+        server.stop()
+
+    end_to_end, own, right, wrong, missed = [], [], 0, 0, 0
+    for k, (word, t_write, t_speech_end) in enumerate(played):
+        t_next = played[k + 1][1] if k + 1 < len(played) else float("inf")
+        heard = [c for c in commands if t_write <= c.t < t_next]
+        if not heard:
+            missed += 1
+            continue
+        c = heard[0]
+        if c.word != word:
+            wrong += 1
+            continue
+        right += 1
+        end_to_end.append(c.t - t_speech_end)
+        own.append(c.latency_s)
+    print(f"{len(played)} clips of {len(WORDS)} words (val speakers), back-end {recognizer.backend_name}, "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    print(f"heard right {right}, wrong word {wrong}, missed {missed}; input faults {live.faults}, "
+          f"overflows {live.overflows}")
+    if end_to_end:
+        print(f"end of speech -> command, through the sound server: {percentiles(end_to_end)}")
+        print(f"  of it, end of utterance (endpointed) -> command:   {percentiles(own)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

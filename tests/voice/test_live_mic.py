@@ -208,3 +208,23 @@ def test_mic_input_needs_the_speech_channel():
         scenario_from_dict({"name": "x", "voice": {"kind": "simulated", "input": "mic"}}, "test")
     live = scenario_from_dict({"name": "x", "voice": {"kind": "speech", "input": "mic", "device": 3}}, "test")
     assert live.voice.device == 3
+
+
+def test_record_returns_what_was_played(sound_server, clips):
+    """microphone.record (e.g. for enrolment clips): 16 kHz int16 of the device, with the speech."""
+    code = (
+        "import subprocess, sys, threading, time\n"
+        "import numpy as np\n"
+        "from brave_sim.voice.microphone import level_db, record\n"
+        "def play():\n"
+        "    for _ in range(4):\n"
+        "        subprocess.run(['paplay', sys.argv[1]]); time.sleep(0.3)\n"
+        "threading.Thread(target=play, daemon=True).start()\n"
+        "x = record(5.0, 'pulse')\n"
+        "print(x.dtype, len(x), max(level_db(x[i:i + 1024]) for i in range(0, len(x), 1024)))\n")
+    result = subprocess.run([sys.executable, "-c", code, str(clips["yes"])], cwd=ROOT, capture_output=True,
+                            text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT), **sound_server.env})
+    assert result.returncode == 0, result.stderr
+    dtype, n, loudest = result.stdout.split()
+    assert dtype == "int16" and int(n) == 5 * 16000
+    assert float(loudest) > -40.0  # the clip's speech peaks near -10 dBFS; silence is -96

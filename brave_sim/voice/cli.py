@@ -149,13 +149,9 @@ def _listen_wavs(recognizer, paths) -> int:
 
 
 def _list_devices() -> int:
-    from brave_sim.voice.microphone import input_devices
+    from brave_sim.voice.microphone import require_input_devices
 
-    devices = input_devices()
-    if not devices:
-        raise BraveError("no audio input device found (PortAudio lists none): connect a microphone "
-                         "or start the sound server.")
-    for d in devices:
+    for d in require_input_devices():
         print(f"{'*' if d['default'] else ' '} {d['index']:3d}  {d['name']}  ({d['hostapi']}, "
               f"{d['channels']} in, {d['rate']:.0f} Hz)")
     print("(* the default input; --device takes the index or the name)")
@@ -173,7 +169,11 @@ def _listen_mic(recognizer, seconds: float, device) -> int:
 
     clock = WallClock()
     listener = VoiceListener(recognizer, clock).start()
-    live = LiveInput(listener.submit, clock, device, Endpointer(recognizer.vad)).start()
+    try:
+        live = LiveInput(listener.submit, clock, device, Endpointer(recognizer.vad)).start()
+    except BaseException:
+        listener.stop()
+        raise
     tty = sys.stdout.isatty()
     print(f"listening for {seconds:g} s on input device {live.device_name!r} ...", flush=True)
 
@@ -197,11 +197,12 @@ def _listen_mic(recognizer, seconds: float, device) -> int:
             for command in listener.poll():
                 meter("")
                 _print(command)
-            for _, word, t_end, _ in listener.log[told:]:
+            heard = listener.log[told:]
+            told += len(heard)
+            for _, word, t_end, _ in heard:
                 if word is None:
                     meter("")
                     print(f"t={t_end:7.3f} s  (speech, rejected)", flush=True)
-            told = len(listener.log)
             if live.level is not None and not live.down:
                 meter(f"level {live.level:6.1f} dBFS |{level_bar(live.level)}|")
     finally:

@@ -55,13 +55,19 @@ def input_devices() -> list[dict]:
             for d in devices if d["max_input_channels"] > 0]
 
 
-def find_input_device(spec: str | int | None = None) -> int:
-    """The index of the input device `spec` names: an index, an exact name, or a part of one
-    name (case ignored); None: the system's default input."""
+def require_input_devices() -> list[dict]:
+    """input_devices(), or one sentence when there is none."""
     devices = input_devices()
     if not devices:
         raise BraveError("no audio input device found (PortAudio lists none): connect a microphone "
                          "or start the sound server, and see `brave listen --list-devices`.")
+    return devices
+
+
+def find_input_device(spec: str | int | None = None) -> int:
+    """The index of the input device `spec` names: an index, an exact name, or a part of one
+    name (case ignored); None: the system's default input."""
+    devices = require_input_devices()
     if spec is None or str(spec).strip() == "":
         default = [d for d in devices if d["default"]]
         return (default or devices)[0]["index"]

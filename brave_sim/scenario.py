@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -142,6 +142,11 @@ class VoiceConfig(_Section):
     options: dict = Field(default_factory=dict)
     #: speech: a voice profile folder (brave voice-enroll) whose enrolled words the recogniser hears
     profile: Optional[str] = None
+    #: speech: what the recogniser hears, the simulated user's real "clips" or a live input
+    #: device ("mic", through PortAudio; the run then goes in wall time, docs/voice.md)
+    input: Literal["clips", "mic"] = "clips"
+    #: mic: the input device, by index or (part of its) name; unset: the system's default
+    device: Optional[Union[int, str]] = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -149,6 +154,8 @@ class VoiceConfig(_Section):
             raise ValueError("accuracy + rejection_rate must not exceed 1")
         if self.kind == "measured" and not self.eval_file:
             raise ValueError("kind = 'measured' needs eval_file = PATH (a voice_eval.json)")
+        if self.input == "mic" and self.kind != "speech":
+            raise ValueError("input = 'mic' needs kind = 'speech'")
         return self
 
 

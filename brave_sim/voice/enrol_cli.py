@@ -39,21 +39,11 @@ def register(subparsers) -> None:
 
 
 def record_clip(seconds: float, device=None):
-    """One blocking recording from the input device as 16 kHz mono int16 (sounddevice/PortAudio).
-    Minimal on purpose: the live listener's device handling is listener.py's job."""
-    try:
-        import sounddevice
-    except (ImportError, OSError):
-        raise BraveError("recording needs sounddevice and PortAudio (pip install sounddevice; "
-                         "apt-get install libportaudio2); use --from DIR instead.") from None
-    from brave_sim.voice._audio import SAMPLE_RATE
-    try:
-        data = sounddevice.rec(int(seconds * SAMPLE_RATE), samplerate=SAMPLE_RATE, channels=1, dtype="int16",
-                               device=int(device) if device is not None and str(device).isdigit() else device)
-        sounddevice.wait()
-    except Exception as exc:  # PortAudio reports a missing or busy device in several ways
-        raise BraveError(f"no input device could record ({exc}).") from None
-    return data[:, 0]
+    """One blocking recording from the input device as 16 kHz mono int16: the live path's own
+    device handling (brave_sim.voice.microphone: device lookup by index or name, clear errors)."""
+    from brave_sim.voice.microphone import record
+
+    return record(seconds, device)
 
 
 def record_takes(words, folder: Path, takes: int, seconds: float, recorder, say=print) -> Path:

@@ -180,7 +180,7 @@ class Whisper:
         return word, float(np.exp(logprob))
 
 
-BACKENDS = ("kws", "embed", "fusion", "fusion-embed", "fusion-whisper", "pocketsphinx", "pocketsphinx-plain",
+BACKENDS = ("kws", "embed", "embed-sc", "fusion", "fusion-embed", "fusion-whisper", "pocketsphinx", "pocketsphinx-plain",
             "whisper")
 
 
@@ -191,6 +191,11 @@ def make_backend(name: str, words, model_dir=None):
     if name == "embed":
         from brave_sim.voice.embed import EmbedSpotter
         return EmbedSpotter(model_dir)
+    if name == "embed-sc":
+        from brave_sim.voice.embed import EMBED_SC_DIR, EmbedSpotter
+        spotter = EmbedSpotter(model_dir or EMBED_SC_DIR)
+        spotter.name = "embed-sc"
+        return spotter
     if name == "fusion":
         from brave_sim.voice.fusion import FusionRecognizer
         return FusionRecognizer(words, model_dir)

@@ -21,6 +21,8 @@ from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
 
 EMBED_DIR = Path(__file__).resolve().parent / "models" / "embed"
+#: the head trained on speech_train's 2,272 speakers (issue 16; research/voice/train_embed_sc.py)
+EMBED_SC_DIR = Path(__file__).resolve().parent / "models" / "embed_sc"
 WEIGHTS_FILE = "embed.safetensors"
 META_FILE = "embed.json"
 
@@ -61,9 +63,11 @@ class EmbedHead:
         if not weights.is_file() or not meta_path.is_file():
             raise BraveError(f"no embed head in {model_dir} (train one: python -m research.voice.train_embed).")
         self.meta = json.loads(meta_path.read_text())
-        digest = file_sha256(weights)
-        if digest != self.meta.get("sha256", {}).get(WEIGHTS_FILE):
-            raise BraveError(f"{weights} does not match the hash in {META_FILE}; retrain or restore both files.")
+        hashes = self.meta.get("sha256", {})
+        for name in {WEIGHTS_FILE, *hashes}:   # the weights always; any other file the JSON names
+            path = model_dir / name
+            if not path.is_file() or file_sha256(path) != hashes.get(name):
+                raise BraveError(f"{path} does not match the hash in {META_FILE}; retrain or restore the files.")
         state = load_file(str(weights))
         self.mean, self.std = state["mean"], state["std"]
         self.members = []
@@ -92,8 +96,11 @@ class EmbedSpotter:
         self.classes = self.head.classes
         self.threshold = float(self.head.meta["threshold"] if threshold is None else threshold)
         self.utterance_samples = int(self.head.meta["utterance_samples"])
-        #: trained on the keyword spotter's train speakers, tuned on its validation speakers
-        self.split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+        #: the speakers and noise files it was trained and tuned on: its own split file when the
+        #: JSON names one (embed-sc: speech_train's speakers), else the keyword spotter's split
+        split_file = self.head.meta.get("split_file")
+        self.split_path = (Path(model_dir or EMBED_DIR) / split_file if split_file
+                           else Path(__file__).resolve().parent / "models" / "kws_split.json")
 
     @property
     def words(self) -> tuple[str, ...]:

@@ -198,7 +198,7 @@ def validation_embeddings(data: Path, cache: Path, threads: int):
 
 
 def fit_heads(x, y, kind: str, hidden: int, epochs: int, n_heads: int, seed: int, dropout: float = 0.3,
-              weight_decay: float = 1e-2, threads: int = 1, unknown_weight: float = 1.0):
+              weight_decay: float = 1e-2, threads: int = 1, unknown_weight: float = 1.0, batch: int = 128):
     """Train n_heads heads (seeds seed..) on the augmented copies; returns (mean, std, [arrays])."""
     import torch
 
@@ -221,14 +221,14 @@ def fit_heads(x, y, kind: str, hidden: int, epochs: int, n_heads: int, seed: int
         rng = np.random.default_rng(seed + k)
         model = HEADS[kind](w, len(CLASSES), hidden, dropout)
         opt = torch.optim.AdamW(model.parameters(), lr=2e-3, weight_decay=weight_decay)
-        steps = epochs * -(-n // 128)
+        steps = epochs * -(-n // batch)
         sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=steps)
         model.train()
         for epoch in range(epochs):
             c = (epoch + k) % copies
             order = torch.from_numpy(rng.permutation(n))
-            for i in range(0, n, 128):
-                b = order[i:i + 128]
+            for i in range(0, n, batch):
+                b = order[i:i + batch]
                 opt.zero_grad()
                 loss_fn(model(X[c, b]), Y[b]).backward()
                 opt.step()

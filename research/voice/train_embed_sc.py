@@ -34,7 +34,7 @@ from brave_sim.paths import shared_data_dir
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
 from brave_sim.voice.vocabulary import DEFAULT
-from research.voice.sc_clips import NEGATIVE_WORDS, RESERVED, list_train_clips
+from research.voice.sc_clips import NEGATIVE_WORDS, RESERVED
 from research.voice.sc_features import DEFAULT_CACHE, load_features
 from research.voice.train_embed import CLASSES, SPLIT_PATH, Augmenter, as_stored, fit_heads, predict, train_noise
 
@@ -43,9 +43,11 @@ SPLIT_FILE = "embed_sc_split.json"
 MAX_FA = 0.01
 
 VARIANTS = {  # name: (hidden, epochs, dropout, weight_decay, unknown_weight); batch BATCH
-    "base": (256, 20, 0.5, 1e-2, 8.0),     # round 4's recipe, narrower and shorter: 20x the data, 2 busy cores
-    "uw2": (256, 20, 0.5, 1e-2, 2.0),
-    "small": (128, 20, 0.3, 1e-2, 8.0),
+    "base": (256, 8, 0.5, 1e-2, 8.0),     # round 4's recipe, narrower and shorter: 20x the data, 2 busy cores
+    "uw2": (256, 8, 0.5, 1e-2, 2.0),
+    "small": (128, 8, 0.3, 1e-2, 8.0),
+    "long": (256, 30, 0.5, 1e-2, 8.0),     # base was under-trained (softmax under 0.8 for most right words)
+    "wide_long": (512, 30, 0.5, 1e-2, 8.0),
 }
 BATCH = 256
 
@@ -148,9 +150,27 @@ def _full(proba_passed: np.ndarray, passed: np.ndarray) -> np.ndarray:
     return full
 
 
-def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed: int, log) -> dict:
-    """Out-of-fold and validation figures of one head recipe, its threshold and its final head."""
+def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
+    """fit_heads with the variant's settings; with fit_cache, each piece (a fold, or the final
+    head) is kept as npz, so the pieces can be fitted by separate processes at once."""
     hidden, epochs, dropout, wd, uw = VARIANTS[name]
+    path = fit_cache / f"fit_{name}_{piece}_{len(ys)}_s{seed}.npz" if fit_cache else None
+    if path is not None and path.exists():
+        z = dict(np.load(path, allow_pickle=False))
+        return z.pop("mean"), z.pop("std"), [z]
+    mean, std, members = fit_heads(xs, ys, "mlp", hidden, epochs, 1, seed, dropout, wd, unknown_weight=uw,
+                                   batch=BATCH)
+    members = [as_stored(m) for m in members]
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, mean=mean, std=std, **members[0])
+    return mean, std, members
+
+
+def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed: int, log,
+                fit_cache: Path | None = None, only_fit: str | None = None) -> dict:
+    """Out-of-fold and validation figures of one head recipe, its threshold and its final head.
+    only_fit ("0", "1", ... or "final"): fit that piece into fit_cache and return None."""
     split = np.array([c.split for c in clips])
     speaker = np.array([c.speaker for c in clips])
     word = np.array([c.word for c in clips])
@@ -160,21 +180,25 @@ def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed
     fold = np.array([fold_of.get(s, -1) for s in speaker])
     oof = np.zeros((len(clips), len(CLASSES)), np.float32)
     unheard = np.zeros(len(clips), bool)
+    if only_fit is not None:
+        k = None if only_fit == "final" else int(only_fit)
+        fit = tr if k is None else tr[(fold[tr] != k) & (word[tr] != NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)])]
+        _fit(name, only_fit, np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]), seed, fit_cache)
+        return None
     for k in range(folds):
         drop = NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)]
         fit = tr[(fold[tr] != k) & (word[tr] != drop)]
         t0 = time.perf_counter()
-        mean, std, members = fit_heads(np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]),
-                                       "mlp", hidden, epochs, 1, seed, dropout, wd, unknown_weight=uw, batch=BATCH)
+        mean, std, members = _fit(name, str(k), np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]),
+                                  seed, fit_cache)
         rows = tr[fold[tr] == k]
-        oof[rows] = predict(mean, std, [as_stored(m) for m in members], "mlp", x[0, rows])
+        oof[rows] = predict(mean, std, members, "mlp", x[0, rows])
         unheard[rows[word[rows] == drop]] = True
         log(f"  {name} fold {k} (no {drop}): {len(fit)} real rows ({time.perf_counter() - t0:.0f} s)")
     oof[~passed] = 0.0                       # the VAD stopped it: rejected
     oof[~passed, CLASSES.index(SILENCE)] = 1.0
-    mean, std, members = fit_heads(np.concatenate([x[:, tr], ex], 1), np.concatenate([y[tr], ey]),
-                                   "mlp", hidden, epochs, 1, seed, dropout, wd, unknown_weight=uw, batch=BATCH)
-    members = [as_stored(m) for m in members]
+    mean, std, members = _fit(name, "final", np.concatenate([x[:, tr], ex], 1), np.concatenate([y[tr], ey]),
+                              seed, fit_cache)
     va = np.flatnonzero(split == "validation")
     pv = predict(mean, std, members, "mlp", x[0, va])
     pv[~passed[va]] = 0.0
@@ -230,6 +254,8 @@ def export(out: Path, mean, std, members, result: dict, clips) -> None:
             "recipe": "python -m research.voice.train_embed_sc",
             "sha256": {WEIGHTS_FILE: file_sha256(out / WEIGHTS_FILE), SPLIT_FILE: file_sha256(out / SPLIT_FILE)}}
     (out / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
+    for name in (WEIGHTS_FILE, META_FILE, SPLIT_FILE):
+        (out / name).chmod(0o644)
 
 
 def main(argv=None) -> int:
@@ -246,6 +272,7 @@ def main(argv=None) -> int:
     p.add_argument("--variants", nargs="+", default=["base"], choices=sorted(VARIANTS))
     p.add_argument("--export", default=None, choices=sorted(VARIANTS), help="write this variant to --out")
     p.add_argument("--out", type=Path, default=EMBED_SC_DIR)
+    p.add_argument("--only-fit", default=None, help="fit one piece (a fold number or 'final') into the cache, then stop")
     p.add_argument("--report", type=Path, default=None, help="write every variant's figures (JSON) here")
     a = p.parse_args(argv)
     import torch
@@ -265,7 +292,11 @@ def main(argv=None) -> int:
     log(f"features: real {x.shape}, espeak+noise {ex.shape}, noise pool {int(npassed.sum())}/{len(npassed)} passed")
     results = []
     for name in a.variants:
-        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log)
+        if a.only_fit is not None:
+            run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache, a.only_fit)
+            log(f"{name}: fitted piece {a.only_fit}")
+            continue
+        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache)
         results.append(res)
         o, v = res["out_of_fold"], res["validation"]
         log(f"{name}: threshold {res['threshold']:.2f}; out of fold {o['accuracy']:.1%} right, "

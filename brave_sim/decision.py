@@ -24,8 +24,11 @@ class DecisionStage:
     """Asks the decoder for a decision, holds it idle on bad EEG, counts and logs it."""
 
     def __init__(self, decoder, eeg, events, recorder=None, *, simulated: bool = False,
-                 threshold: float = 0.0, adapting: bool = False):
+                 threshold: float = 0.0, adapting: bool = False, design=None):
         self.decoder, self.eeg, self.events, self.recorder = decoder, eeg, events, recorder
+        #: the control design (brave_sim.control.designs) that turns the decoder's decision
+        #: into the action the arm is told; None: the decision as the decoder gave it
+        self.design = design
         self.simulated, self.threshold, self.adapting = simulated, threshold, adapting
         self.decisions = 0
         self.correct = 0
@@ -45,6 +48,9 @@ class DecisionStage:
                 and decision.confidence < self.threshold):
             decision = Decision(decision.t, "idle", ACTION_OF_CLASS["idle"], decision.confidence,
                                 decision.probabilities, decision.latency_s)
+        raw_label = decision.label
+        if self.design is not None:
+            decision = self.design.shape(decision, t)
         bad_eeg = bool(self.eeg.bad)
         if bad_eeg:  # bad data decides nothing: the arm holds until the EEG is clean again
             self.fault_decisions += 1
@@ -60,6 +66,9 @@ class DecisionStage:
         self.latencies.append(elapsed)
         event = {"event": "decision", "t": t, "label": decision.label, "intent": intent,
                  "confidence": round(decision.confidence, 3), "mode": mode}
+        if self.design is not None and self.design.name != "discrete":
+            event["decoded"] = raw_label  # the decoder's own label, before the design shaped it
+            event["action"] = round(float(decision.action), 4)
         if bad_eeg:
             event["eeg_fault"] = sorted(self.eeg.bad)
         self.events.log(event)

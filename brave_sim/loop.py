@@ -26,6 +26,7 @@ import numpy as np
 
 from brave_sim.backends.stage import FAULT_TOLERANCE_S, ArmStage  # noqa: F401 - re-exported
 from brave_sim.clock import Clock, Every, SimClock, WallClock
+from brave_sim.control.designs import make_design
 from brave_sim.control.stage import ControlStage
 from brave_sim.decision import DecisionStage
 from brave_sim.eeg.pipeline import EEGPipeline
@@ -111,11 +112,13 @@ class _Episode:
         self.frames = make_frames(sc, self.out, self.backend, self.video)
 
         ev, rec = self.events, self.recorder
+        self.design = make_design(sc.control, self.decoder, ev, f"scenario {sc.name!r}")
         self.eeg_in = EEGPipeline(self.source, filt, self.decoder, ev, rec, sc.record.eeg, adapting)
         self.decisions = DecisionStage(self.decoder, self.eeg_in, ev, rec, adapting=adapting,
-                                       simulated=sc.decoder.kind == "simulated", threshold=sc.decoder.threshold)
+                                       simulated=sc.decoder.kind == "simulated", threshold=sc.decoder.threshold,
+                                       design=self.design)
         self.voice_in = VoiceStage(self.voice, ev)
-        self.control = ControlStage(controller, smoother, ev, rec)
+        self.control = ControlStage(controller, smoother, ev, rec, self.design)
         self.arm = ArmStage(self.backend, ev)
         self.task = TaskStage(user, self.backend, ev, sc.task.timeout_s, sc.task.linger_s)
         self.recording = EpisodeRecording(ev, rec, self.frames, arm_rate_hz=sc.record.arm_rate_hz,

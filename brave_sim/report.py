@@ -116,6 +116,9 @@ def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_
         "user_phase": user_phase,
         "error": error,
     }
+    design = getattr(control, "design", None)
+    if design is not None and design.name != "discrete":  # discrete: the summary as before
+        summary["control_design"] = dict(design=design.name, **design.summary())
     stats = getattr(backend, "stats", None)
     if callable(stats):
         from brave_sim.record import jsonable

@@ -58,6 +58,21 @@ class ControlConfig(_Section):
     #: a pose word (grip, open, ...) restores K_h for every joint: what follows a pose (the
     #: lift after the grip) is a new sub-task, not the bisection of the last target
     nudge_reset_on_pose: bool = False
+    #: how the decoder's output becomes the law's a(t) (brave_sim/control/designs.py): the
+    #: 3-class label ("discrete"), left vs right while a voice word holds the gate open
+    #: ("voice_gated"), or a continuous speed from p(right) - p(left) ("velocity")
+    design: Literal["discrete", "voice_gated", "velocity"] = "discrete"
+    #: voice_gated: |p_r - p_l| / (p_r + p_l) needed to move; unset: the bundle's calibrated one
+    gate_margin: Optional[float] = Field(None, ge=0, lt=1)
+    #: voice_gated: seconds after it opened that the gate closes by itself (0: only stop / pose)
+    gate_timeout_s: float = Field(0.0, ge=0, le=600)
+    #: voice_gated: the gate is open from the start for the initial mode (the mode shown)
+    gate_at_start: bool = True
+    #: velocity: a = sign(e) min(1, gain (|e| - dead band)), e the (leaky) p_r - p_l
+    velocity_gain: float = Field(2.0, gt=0, le=100)
+    velocity_dead_band: float = Field(0.1, ge=0, lt=1)
+    #: velocity: evidence accumulation e = leak e + (1 - leak) (p_r - p_l); 0 = each decision alone
+    velocity_leak: float = Field(0.0, ge=0, lt=1)
 
 
 class EEGConfig(_Section):
@@ -90,6 +105,9 @@ class EEGConfig(_Section):
 class DecoderConfig(_Section):
     kind: Literal["simulated", "bundle"] = "simulated"
     bundle: Optional[str] = None
+    #: the command (run from the repository root) that builds `bundle` when it is missing: the
+    #: missing-file error names it (bundles too heavy to build on first use or to ship)
+    bundle_command: Optional[str] = None
     #: rows: true left/right/idle; columns: decoded left/right/idle (simulated decoder)
     confusion: Optional[list[list[float]]] = None
     accuracy: float = Field(0.8, ge=0, le=1)
@@ -321,7 +339,9 @@ def check_files(scenario: Scenario, origin: str) -> None:
     if scenario.decoder.kind == "bundle":
         bundle = scenario.resolve(scenario.decoder.bundle)
         if not bundle.exists():
-            raise BraveError(f"{origin}: decoder.bundle file {bundle} does not exist.")
+            build = scenario.decoder.bundle_command
+            raise BraveError(f"{origin}: decoder.bundle file {bundle} does not exist"
+                             + (f"; build it with: {build}" if build else "") + ".")
     for key in ("eval_file", "durations_file"):
         name = getattr(scenario.voice, key) if scenario.voice.kind == "measured" else None
         if name and not scenario.resolve(name).is_file():

@@ -245,7 +245,9 @@ class HITLController:
             if self._veto is not None and label != self._veto:
                 self._veto = None
             if label != self._veto:
-                action = int(decision.action)
+                # a continuous design (control.design = "velocity") gives a float speed
+                action = (decision.action if isinstance(decision.action, float)
+                          else int(decision.action))
         vetoed = action == 0 and decision is not None and decision.action != 0
         self.outcomes.append([t, label, action, self._pending_h, vetoed])
         before = self._targets

@@ -15,8 +15,10 @@ from brave_sim.control.hitl import MODES
 class ControlStage:
     """HITLController + TrajectorySmoother, as one tick uses them."""
 
-    def __init__(self, controller, smoother, events, recorder=None):
+    def __init__(self, controller, smoother, events, recorder=None, design=None):
         self.controller, self.smoother, self.events, self.recorder = controller, smoother, events, recorder
+        #: the control design (brave_sim.control.designs): hears every word (a voice gate)
+        self.design = design
         self.intents: list[str] = []  # the user's intent at each decision the controller stepped
 
     @property
@@ -38,6 +40,8 @@ class ControlStage:
     def handle(self, command, t: float) -> dict | None:
         """The law's answer to a word (mode switch, stop, nudge, correction...), or None."""
         answer = self.controller.handle(command, hold=self.smoother.position)
+        if self.design is not None:
+            self.design.hear(command, t)
         return None if answer is None else dict(answer, t=t)
 
     def log(self, answer: dict | None, command) -> None:

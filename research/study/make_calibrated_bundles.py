@@ -55,6 +55,7 @@ def main(argv=None) -> int:
         if args.only_threshold:
             report[name]["operating_point"] = set_operating_point(args.out / name, subject,
                                                                   args.rest_false)
+            report[name]["gate"] = set_gate_margin(args.out / name, subject)
             scores_file.write_text(json.dumps(report, indent=2, sort_keys=True))
             continue
         train = record_calibration("synthetic", args.trials, seed=1000 + subject, subject=subject,
@@ -76,6 +77,7 @@ def main(argv=None) -> int:
                         "seconds": round(time.perf_counter() - t0, 1)}
         report[name]["operating_point"] = set_operating_point(args.out / name, subject,
                                                               args.rest_false)
+        report[name]["gate"] = set_gate_margin(args.out / name, subject)
         print(f"subject {subject}: accuracy on a separate session {report[name]['test_accuracy']:.3f} "
               f"({report[name]['seconds']} s)", flush=True)
         scores_file.write_text(json.dumps(report, indent=2, sort_keys=True))
@@ -98,6 +100,13 @@ def set_operating_point(bundle: Path, subject: int, rest_false: float) -> dict:
           f"{pick['rest_false_movement']:.3f}, imagery followed {pick['imagery_recall']:.3f}; "
           f"within budget: {pick['within_budget']})", flush=True)
     return {"picked": pick, "tradeoff": rows, "models_default_tradeoff": default_rows}
+
+
+def set_gate_margin(bundle: Path, subject: int) -> dict:
+    """The voice-gated design's margin from the same third session (research/study/round6)."""
+    from research.study.round6.gate_margins import synthetic_gate
+
+    return synthetic_gate(bundle, subject)
 
 
 if __name__ == "__main__":

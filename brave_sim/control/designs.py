@@ -1,0 +1,168 @@
+"""How the decoder's output becomes the â(t) of the HITL law (`control.design`, issue 17 item 3).
+
+θ(t+1) = θ(t) + K_a·â(t) + K_h·H(t) holds in every design; they differ only in what â is:
+
+* `discrete` (the default, as before): â ∈ {-1, 0, +1} from the decoder's 3-class label at its
+  operating point (threshold / Schmitt trigger); the decision passes through unchanged.
+* `voice_gated`: a voice word hands the active joint to imagery. A mode word (the word the user
+  already says to pick a joint, also one naming the active mode), "go", and with
+  `gate_at_start` the start of the run open the gate; "stop", a pose word, or `gate_timeout_s`
+  since it opened close it. While open the decoder only decides left vs right, where it is
+  strongest: m = (p_right − p_left) / (p_right + p_left) (idle renormalised away), â = sign(m)
+  when |m| ≥ `gate_margin`, else 0. The margin is a per-wearer figure from the calibration
+  session (the bundle manifest's `gate` section, research/study/round6/gate_margins.py) unless
+  the scenario sets one. While closed the decision is the discrete one.
+* `velocity`: â is continuous: e(t) = λ·e(t−1) + (1 − λ)·(p_right − p_left) (λ =
+  `velocity_leak`, evidence accumulation; 0 = each decision alone), â = 0 inside the dead band
+  |e| < `velocity_dead_band`, else sign(e)·min(1, `velocity_gain`·(|e| − dead band)).
+
+Every shaped decision keeps the decoder's probabilities; its label is the sign of â (what the
+user sees decoded and may reject).
+"""
+from __future__ import annotations
+
+import math
+
+from brave_sim.errors import BraveError
+from brave_sim.interfaces import Decision
+
+DESIGNS = ("discrete", "voice_gated", "velocity")
+
+
+def _direction(label_sign: int) -> str:
+    return "right" if label_sign > 0 else "left" if label_sign < 0 else "idle"
+
+
+class Discrete:
+    """Today's design: the decoder's own 3-class decision is the action."""
+
+    name = "discrete"
+
+    def shape(self, decision: Decision, t: float) -> Decision:
+        return decision
+
+    def hear(self, command, t: float) -> None:
+        return None
+
+    def summary(self) -> dict:
+        return {}
+
+
+def lr_margin(probabilities: dict) -> float:
+    """(p_right − p_left) / (p_right + p_left): the left-vs-right evidence with idle left out."""
+    left, right = float(probabilities.get("left", 0.0)), float(probabilities.get("right", 0.0))
+    total = left + right
+    return (right - left) / total if total > 1e-12 else 0.0
+
+
+class VoiceGated:
+    """Imagery drives the active joint, left vs right only, between a gate word and its end."""
+
+    name = "voice_gated"
+
+    def __init__(self, margin: float, timeout_s: float = 0.0, at_start: bool = True, events=None):
+        if not 0.0 <= margin < 1.0:
+            raise ValueError("gate margin must be in [0, 1)")
+        self.margin, self.timeout_s, self.events = float(margin), float(timeout_s), events
+        self.open_since: float | None = 0.0 if at_start else None
+        self.opened = int(at_start)
+        self.gated_decisions = 0
+        self.closed_by: dict[str, int] = {}
+
+    @property
+    def is_open(self) -> bool:
+        return self.open_since is not None
+
+    def _open(self, t: float, why: str) -> None:
+        self.open_since = t
+        self.opened += 1
+        self._log(t, True, why)
+
+    def _close(self, t: float, why: str) -> None:
+        if self.open_since is None:
+            return
+        self.open_since = None
+        self.closed_by[why] = self.closed_by.get(why, 0) + 1
+        self._log(t, False, why)
+
+    def _log(self, t: float, is_open: bool, why: str) -> None:
+        if self.events is not None:
+            self.events.log({"event": "gate", "t": t, "open": is_open, "why": why})
+
+    def hear(self, command, t: float) -> None:
+        """A heard word: a mode word or "go" (re)opens the gate, "stop" or a pose closes it."""
+        if command.kind in ("mode", "go"):
+            self._open(t, command.kind)
+        elif command.kind in ("stop", "pose"):
+            self._close(t, command.kind)
+
+    def shape(self, decision: Decision, t: float) -> Decision:
+        if self.is_open and self.timeout_s > 0 and t - self.open_since >= self.timeout_s:
+            self._close(t, "timeout")
+        if not self.is_open:
+            return decision
+        self.gated_decisions += 1
+        m = lr_margin(decision.probabilities)
+        sign = int(math.copysign(1, m)) if abs(m) >= self.margin and m != 0.0 else 0
+        return Decision(decision.t, _direction(sign), sign, abs(m), decision.probabilities,
+                        decision.latency_s)
+
+    def summary(self) -> dict:
+        return {"gate_margin": self.margin, "gate_opened": self.opened,
+                "gated_decisions": self.gated_decisions, "gate_closed_by": dict(self.closed_by)}
+
+
+class Velocity:
+    """A continuous â from the decoder's probabilities, with a dead band and optional leak."""
+
+    name = "velocity"
+
+    def __init__(self, gain: float, dead_band: float, leak: float = 0.0):
+        if not gain > 0 or not 0 <= dead_band < 1 or not 0 <= leak < 1:
+            raise ValueError("velocity needs gain > 0, dead band and leak in [0, 1)")
+        self.gain, self.dead_band, self.leak = float(gain), float(dead_band), float(leak)
+        self.evidence = 0.0
+        self.moving_decisions = 0
+
+    def speed(self, probabilities: dict) -> float:
+        """â for one decision's probabilities (updates the accumulated evidence)."""
+        diff = float(probabilities.get("right", 0.0)) - float(probabilities.get("left", 0.0))
+        self.evidence = self.leak * self.evidence + (1.0 - self.leak) * diff
+        excess = abs(self.evidence) - self.dead_band
+        if excess <= 0:
+            return 0.0
+        return math.copysign(min(1.0, self.gain * excess), self.evidence)
+
+    def shape(self, decision: Decision, t: float) -> Decision:
+        a = self.speed(decision.probabilities)
+        self.moving_decisions += int(a != 0.0)
+        sign = 0 if a == 0.0 else (1 if a > 0 else -1)
+        return Decision(decision.t, _direction(sign), a, abs(a), decision.probabilities,
+                        decision.latency_s)
+
+    def hear(self, command, t: float) -> None:
+        return None
+
+    def summary(self) -> dict:
+        return {"velocity_moving_decisions": self.moving_decisions}
+
+
+def gate_margin_of(decoder) -> float | None:
+    """The calibrated gate margin a bundle's manifest holds (`gate.margin`), or None."""
+    manifest = getattr(decoder, "manifest", None) or {}
+    gate = manifest.get("gate") or {}
+    return None if gate.get("margin") is None else float(gate["margin"])
+
+
+def make_design(control, decoder, events=None, origin: str = "scenario"):
+    """The design a scenario's [control] table names, for one episode."""
+    if control.design == "discrete":
+        return Discrete()
+    if control.design == "voice_gated":
+        margin = control.gate_margin if control.gate_margin is not None else gate_margin_of(decoder)
+        if margin is None:
+            raise BraveError(f"{origin}: control.design = 'voice_gated' needs control.gate_margin, "
+                             "or a decoder bundle whose manifest holds a calibrated gate margin "
+                             "(python -m research.study.round6.gate_margins writes one).")
+        return VoiceGated(margin, control.gate_timeout_s, control.gate_at_start, events)
+    return Velocity(control.velocity_gain, control.velocity_dead_band, control.velocity_leak)

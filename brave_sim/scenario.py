@@ -62,8 +62,12 @@ class ControlConfig(_Section):
     #: 3-class label ("discrete"), left vs right while a voice word holds the gate open
     #: ("voice_gated"), or a continuous speed from p(right) - p(left) ("velocity")
     design: Literal["discrete", "voice_gated", "velocity"] = "discrete"
-    #: voice_gated: |p_r - p_l| / (p_r + p_l) needed to move; unset: the bundle's calibrated one
+    #: voice_gated: |p_r - p_l| / (p_r + p_l) needed to move; unset: the per-wearer margin of
+    #: the bundle's calibration (its manifest's `gate` trade-off) at gate_rest_budget
     gate_margin: Optional[float] = Field(None, ge=0, lt=1)
+    #: voice_gated, margin from the bundle: the lowest margin whose steps at rest stayed within
+    #: this share of the calibration session's rest decisions
+    gate_rest_budget: float = Field(0.1, ge=0, le=1)
     #: voice_gated: seconds after it opened that the gate closes by itself (0: only stop / pose)
     gate_timeout_s: float = Field(0.0, ge=0, le=600)
     #: voice_gated: the gate is open from the start for the initial mode (the mode shown)
@@ -71,8 +75,9 @@ class ControlConfig(_Section):
     #: velocity: a = sign(e) min(1, gain (|e| - dead band)), e the (leaky) p_r - p_l
     velocity_gain: float = Field(2.0, gt=0, le=100)
     velocity_dead_band: float = Field(0.1, ge=0, lt=1)
-    #: velocity: evidence accumulation e = leak e + (1 - leak) (p_r - p_l); 0 = each decision alone
-    velocity_leak: float = Field(0.0, ge=0, lt=1)
+    #: voice_gated / velocity: evidence accumulation (a leaky integrator) of the left-vs-right
+    #: evidence, e = leak e + (1 - leak) x; 0 = each decision alone
+    evidence_leak: float = Field(0.0, ge=0, lt=1)
 
 
 class EEGConfig(_Section):

@@ -8,13 +8,15 @@
   already says to pick a joint, also one naming the active mode), "go", and with
   `gate_at_start` the start of the run open the gate; "stop", a pose word, or `gate_timeout_s`
   since it opened close it. While open the decoder only decides left vs right, where it is
-  strongest: m = (p_right − p_left) / (p_right + p_left) (idle renormalised away), â = sign(m)
-  when |m| ≥ `gate_margin`, else 0. The margin is a per-wearer figure from the calibration
-  session (the bundle manifest's `gate` section, research/study/round6/gate_margins.py) unless
-  the scenario sets one. While closed the decision is the discrete one.
+  strongest: m = (p_right − p_left) / (p_right + p_left) (idle renormalised away), accumulated
+  as e(t) = λ·e(t−1) + (1 − λ)·m (λ = `evidence_leak`; 0 = each decision alone; restarted when
+  the gate opens), â = sign(e) when |e| ≥ `gate_margin`, else 0. Unless the scenario sets the
+  margin it is the wearer's own: the lowest margin whose steps at rest stayed within
+  `gate_rest_budget` on the calibration session (the bundle manifest's `gate` trade-off,
+  research/study/round6/gate_margins.py). While closed the decision is the discrete one.
 * `velocity`: â is continuous: e(t) = λ·e(t−1) + (1 − λ)·(p_right − p_left) (λ =
-  `velocity_leak`, evidence accumulation; 0 = each decision alone), â = 0 inside the dead band
-  |e| < `velocity_dead_band`, else sign(e)·min(1, `velocity_gain`·(|e| − dead band)).
+  `evidence_leak`), â = 0 inside the dead band |e| < `velocity_dead_band`, else
+  sign(e)·min(1, `velocity_gain`·(|e| − dead band)).
 
 Every shaped decision keeps the decoder's probabilities; its label is the sign of â (what the
 user sees decoded and may reject).
@@ -55,15 +57,33 @@ def lr_margin(probabilities: dict) -> float:
     return (right - left) / total if total > 1e-12 else 0.0
 
 
+class Evidence:
+    """A leaky integrator e = leak·e + (1 − leak)·x (leak 0: e = x)."""
+
+    def __init__(self, leak: float = 0.0):
+        if not 0.0 <= leak < 1.0:
+            raise ValueError("evidence leak must be in [0, 1)")
+        self.leak, self.value = float(leak), 0.0
+
+    def add(self, x: float) -> float:
+        self.value = self.leak * self.value + (1.0 - self.leak) * float(x)
+        return self.value
+
+    def reset(self) -> None:
+        self.value = 0.0
+
+
 class VoiceGated:
     """Imagery drives the active joint, left vs right only, between a gate word and its end."""
 
     name = "voice_gated"
 
-    def __init__(self, margin: float, timeout_s: float = 0.0, at_start: bool = True, events=None):
+    def __init__(self, margin: float, timeout_s: float = 0.0, at_start: bool = True, events=None,
+                 leak: float = 0.0):
         if not 0.0 <= margin < 1.0:
             raise ValueError("gate margin must be in [0, 1)")
         self.margin, self.timeout_s, self.events = float(margin), float(timeout_s), events
+        self.evidence = Evidence(leak)
         self.open_since: float | None = 0.0 if at_start else None
         self.opened = int(at_start)
         self.gated_decisions = 0
@@ -75,6 +95,7 @@ class VoiceGated:
 
     def _open(self, t: float, why: str) -> None:
         self.open_since = t
+        self.evidence.reset()
         self.opened += 1
         self._log(t, True, why)
 
@@ -102,13 +123,13 @@ class VoiceGated:
         if not self.is_open:
             return decision
         self.gated_decisions += 1
-        m = lr_margin(decision.probabilities)
+        m = self.evidence.add(lr_margin(decision.probabilities))
         sign = int(math.copysign(1, m)) if abs(m) >= self.margin and m != 0.0 else 0
         return Decision(decision.t, _direction(sign), sign, abs(m), decision.probabilities,
                         decision.latency_s)
 
     def summary(self) -> dict:
-        return {"gate_margin": self.margin, "gate_opened": self.opened,
+        return {"gate_margin": self.margin, "evidence_leak": self.evidence.leak, "gate_opened": self.opened,
                 "gated_decisions": self.gated_decisions, "gate_closed_by": dict(self.closed_by)}
 
 
@@ -118,20 +139,20 @@ class Velocity:
     name = "velocity"
 
     def __init__(self, gain: float, dead_band: float, leak: float = 0.0):
-        if not gain > 0 or not 0 <= dead_band < 1 or not 0 <= leak < 1:
-            raise ValueError("velocity needs gain > 0, dead band and leak in [0, 1)")
-        self.gain, self.dead_band, self.leak = float(gain), float(dead_band), float(leak)
-        self.evidence = 0.0
+        if not gain > 0 or not 0 <= dead_band < 1:
+            raise ValueError("velocity needs gain > 0 and a dead band in [0, 1)")
+        self.gain, self.dead_band = float(gain), float(dead_band)
+        self.evidence = Evidence(leak)
         self.moving_decisions = 0
 
     def speed(self, probabilities: dict) -> float:
         """â for one decision's probabilities (updates the accumulated evidence)."""
         diff = float(probabilities.get("right", 0.0)) - float(probabilities.get("left", 0.0))
-        self.evidence = self.leak * self.evidence + (1.0 - self.leak) * diff
-        excess = abs(self.evidence) - self.dead_band
+        e = self.evidence.add(diff)
+        excess = abs(e) - self.dead_band
         if excess <= 0:
             return 0.0
-        return math.copysign(min(1.0, self.gain * excess), self.evidence)
+        return math.copysign(min(1.0, self.gain * excess), e)
 
     def shape(self, decision: Decision, t: float) -> Decision:
         a = self.speed(decision.probabilities)
@@ -147,11 +168,22 @@ class Velocity:
         return {"velocity_moving_decisions": self.moving_decisions}
 
 
-def gate_margin_of(decoder) -> float | None:
-    """The calibrated gate margin a bundle's manifest holds (`gate.margin`), or None."""
+def gate_margin_of(decoder, leak: float, rest_budget: float, origin: str = "scenario") -> float | None:
+    """The wearer's margin from its bundle's calibration trade-off (manifest `gate.tradeoff`:
+    rows of leak, margin, rest_moves): the lowest margin at this leak whose steps at rest stayed
+    within `rest_budget` (the largest tried when none did); None without a trade-off."""
     manifest = getattr(decoder, "manifest", None) or {}
-    gate = manifest.get("gate") or {}
-    return None if gate.get("margin") is None else float(gate["margin"])
+    rows = (manifest.get("gate") or {}).get("tradeoff")
+    if not rows:
+        return None
+    at_leak = [r for r in rows if abs(float(r.get("leak", 0.0)) - leak) < 1e-9]
+    if not at_leak:
+        leaks = ", ".join(sorted({str(r.get("leak", 0.0)) for r in rows}))
+        raise BraveError(f"{origin}: the bundle's gate calibration holds evidence_leak {leaks}; "
+                         f"control.evidence_leak = {leak} is not one of them.")
+    within = [r for r in at_leak if r["rest_moves"] is not None and r["rest_moves"] <= rest_budget]
+    pick = min(within, key=lambda r: r["margin"]) if within else max(at_leak, key=lambda r: r["margin"])
+    return float(pick["margin"])
 
 
 def make_design(control, decoder, events=None, origin: str = "scenario"):
@@ -159,10 +191,13 @@ def make_design(control, decoder, events=None, origin: str = "scenario"):
     if control.design == "discrete":
         return Discrete()
     if control.design == "voice_gated":
-        margin = control.gate_margin if control.gate_margin is not None else gate_margin_of(decoder)
+        margin = control.gate_margin
+        if margin is None:
+            margin = gate_margin_of(decoder, control.evidence_leak, control.gate_rest_budget, origin)
         if margin is None:
             raise BraveError(f"{origin}: control.design = 'voice_gated' needs control.gate_margin, "
                              "or a decoder bundle whose manifest holds a calibrated gate margin "
                              "(python -m research.study.round6.gate_margins writes one).")
-        return VoiceGated(margin, control.gate_timeout_s, control.gate_at_start, events)
-    return Velocity(control.velocity_gain, control.velocity_dead_band, control.velocity_leak)
+        return VoiceGated(margin, control.gate_timeout_s, control.gate_at_start, events,
+                          leak=control.evidence_leak)
+    return Velocity(control.velocity_gain, control.velocity_dead_band, control.evidence_leak)

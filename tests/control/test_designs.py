@@ -106,6 +106,21 @@ def test_voice_gated_without_a_margin_anywhere_is_one_sentence():
     cfg = ControlConfig(design="voice_gated", gate_margin=0.25)
     assert make_design(cfg, decoder=object()).margin == 0.25
 
-    class Bundle:
-        manifest = {"gate": {"margin": 0.4}}
-    assert make_design(ControlConfig(design="voice_gated"), Bundle()).margin == 0.4
+    class Bundle:  # a calibration trade-off: steps at rest per margin, at two leaks
+        manifest = {"gate": {"tradeoff": [
+            {"leak": 0.0, "margin": m, "rest_moves": r} for m, r in ((0.1, 0.5), (0.2, 0.2), (0.3, 0.08))
+        ] + [{"leak": 0.85, "margin": m, "rest_moves": r} for m, r in ((0.1, 0.3), (0.2, 0.04))]}}
+    assert make_design(ControlConfig(design="voice_gated"), Bundle()).margin == 0.3  # budget 0.1
+    cfg = ControlConfig(design="voice_gated", gate_rest_budget=0.3, evidence_leak=0.85)
+    assert make_design(cfg, Bundle()).margin == 0.1
+    with pytest.raises(BraveError, match="evidence_leak"):
+        make_design(ControlConfig(design="voice_gated", evidence_leak=0.5), Bundle())
+
+
+def test_the_gate_accumulates_evidence_and_restarts_it_when_it_opens():
+    gate = VoiceGated(margin=0.3, leak=0.5)
+    d = dec(0.1, 0.3, 0.6)  # m = 0.5 each decision
+    assert gate.shape(d, 0.0).label == "idle"  # e = 0.25
+    assert gate.shape(d, 0.1).label == "right"  # e = 0.375
+    gate.hear(say("elbow", 0.2), 0.2)
+    assert gate.shape(d, 0.3).label == "idle"  # restarted

@@ -21,7 +21,7 @@ def run_cli(tmp_path: Path, capsys, text: str):
     ('[control]\ndesign = "voice_gated"\ngate_margin = 1.5\n', "control.gate_margin"),
     ('[control]\ngate_timeout_s = -1\n', "control.gate_timeout_s"),
     ('[control]\nvelocity_dead_band = 1.0\n', "control.velocity_dead_band"),
-    ('[control]\nvelocity_leak = -0.1\n', "control.velocity_leak"),
+    ('[control]\nevidence_leak = -0.1\n', "control.evidence_leak"),
     ('[control]\nvelocity_gain = 0\n', "control.velocity_gain"),
 ])
 def test_a_bad_design_value_is_one_sentence_exit_2(tmp_path, capsys, text, key):

@@ -1,13 +1,14 @@
 """Per-wearer margin of the voice-gated design (control.design = "voice_gated"), from calibration.
 
-While the gate is open the decoder only says left or right: m = (p_r - p_l) / (p_r + p_l), a
-step when |m| >= margin. Each margin trades how often imagery moves the joint against how often
-it moves it the wrong way. Over the imagery decisions of a calibration session the bundle was
-not trained on (from 1.5 s into each cue, as the operating point counts them), a step toward the
-cue is +1 and one away -1: the joint drifts by (c - w) per decision and spreads by about
-sqrt(c + w), so the margin kept is the one with the largest drift-to-spread ratio
-(c - w) / sqrt(c + w) (ties: the larger margin). No episode is looked at. Written into the
-bundle's manifest as `gate` (the loop reads it when control.gate_margin is unset).
+While the gate is open the decoder only says left or right: m = (p_r - p_l) / (p_r + p_l),
+accumulated with a leak (control.evidence_leak), a step when |e| >= margin. Each margin trades
+how often imagery moves the joint toward the cue (and away) against how often it steps while the
+wearer rests. This streams a calibration session the bundle was not trained on through it as the
+loop does (15 Hz; brave_sim.decode.operating_point.stream_session) and writes the whole trade-off
+(per leak and margin: imagery decisions from 1.5 s into each cue stepping toward / away, rest
+decisions from 1 s after a cue stepping) into the bundle's manifest as `gate.tradeoff`. The loop
+takes, unless the scenario sets control.gate_margin, the lowest margin whose steps at rest stayed
+within control.gate_rest_budget at the scenario's leak. No episode is looked at.
 
     synthetic (cohort 7; the operating-point session, seed 3000 + k, part of the calibration):
     python -m research.study.round6.gate_margins --bundles runs/calibrated_bundles --subjects 0-9
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 from pathlib import Path
 
@@ -26,13 +26,25 @@ import numpy as np
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-MARGINS = tuple(round(x, 2) for x in np.arange(0.0, 0.91, 0.05))
+MARGINS = tuple(round(float(x), 2) for x in np.arange(0.0, 0.91, 0.05))
+#: evidence_leak values the trade-off is written for (the loop accepts only these)
+LEAKS = (0.0, 0.7, 0.85, 0.93)
 IMAGERY_FROM_S = 1.5
 REST_AFTER_CUE_S = 1.0
 
 
-def margin_tradeoff(streamed, margins=MARGINS) -> list[dict]:
-    """Per margin: imagery decisions stepping toward / away from the cue, rest decisions moving."""
+def accumulate(x: np.ndarray, leak: float) -> np.ndarray:
+    """e_i = leak e_(i-1) + (1 - leak) x_i over a session's decisions in order."""
+    out, e = np.empty_like(x), 0.0
+    for i, v in enumerate(x):
+        e = leak * e + (1.0 - leak) * v
+        out[i] = e
+    return out
+
+
+def margin_tradeoff(streamed, margins=MARGINS, leaks=LEAKS) -> list[dict]:
+    """Per leak and margin: imagery decisions stepping toward / away from the cue, rest
+    decisions stepping at all."""
     classes = list(streamed.classes)
     p = streamed.probabilities
     left, right = p[:, classes.index("left")], p[:, classes.index("right")]
@@ -42,30 +54,27 @@ def margin_tradeoff(streamed, margins=MARGINS) -> list[dict]:
     imagery = (want != 0) & (streamed.since_onset >= IMAGERY_FROM_S)
     rest = (want == 0) & (streamed.since_end > REST_AFTER_CUE_S)
     rows = []
-    for th in margins:
-        step = np.where(np.abs(m) >= th, np.sign(m), 0)
-        c = float(np.mean(step[imagery] == want[imagery]))
-        w = float(np.mean(step[imagery] == -want[imagery]))
-        rows.append({"margin": th, "toward": round(c, 4), "away": round(w, 4),
-                     "snr": round((c - w) / math.sqrt(c + w), 4) if c + w > 0 else 0.0,
-                     "rest_moves": round(float(np.mean(step[rest] != 0)), 4) if rest.any() else None,
-                     "n_imagery": int(imagery.sum()), "n_rest": int(rest.sum())})
+    for leak in leaks:
+        e = accumulate(m, leak)
+        for th in margins:
+            step = np.where(np.abs(e) >= th, np.sign(e), 0)
+            c = float(np.mean(step[imagery] == want[imagery]))
+            w = float(np.mean(step[imagery] == -want[imagery]))
+            rows.append({"leak": leak, "margin": th, "toward": round(c, 4), "away": round(w, 4),
+                         "rest_moves": round(float(np.mean(step[rest] != 0)), 4) if rest.any() else None,
+                         "n_imagery": int(imagery.sum()), "n_rest": int(rest.sum())})
     return rows
 
 
-def pick_margin(rows: list[dict]) -> dict:
-    best = max(r["snr"] for r in rows)
-    return max((r for r in rows if r["snr"] >= best - 1e-12), key=lambda r: r["margin"])
-
-
 def write_gate(bundle: Path, rows: list[dict], **about) -> dict:
-    pick = pick_margin(rows)
-    path = bundle / "manifest.json"
+    path = Path(bundle) / "manifest.json"
     manifest = json.loads(path.read_text())
-    manifest["gate"] = dict(about, margin=pick["margin"], picked=pick, tradeoff=rows,
-                            rule="max (toward - away) / sqrt(toward + away) over imagery decisions")
+    manifest["gate"] = dict(about, tradeoff=rows,
+                            rule=("the loop takes the lowest margin whose rest_moves <= "
+                                  "control.gate_rest_budget at control.evidence_leak"))
     path.write_text(json.dumps(manifest, indent=2))
-    return pick
+    return {"at_budget_0.1": {leak: min((r["margin"] for r in rows if r["leak"] == leak
+                                         and r["rest_moves"] <= 0.1), default=None) for leak in LEAKS}}
 
 
 def synthetic_gate(bundle: Path, k: int) -> dict:

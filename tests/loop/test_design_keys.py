@@ -45,3 +45,22 @@ def test_designs_run_in_the_loop_and_discrete_is_untouched():
     assert gated["control_design"]["gated_decisions"] > 0
     velocity = run_episode(sc, seed=1, control__design="velocity")
     assert velocity["control_design"]["design"] == "velocity"
+
+
+def test_a_missing_bundle_names_the_command_that_builds_it(tmp_path, capsys):
+    code, err = run_cli(tmp_path, capsys, '[eeg]\nsource = "synthetic"\n[decoder]\nkind = "bundle"\n'
+                        'bundle = "no/such/bundle"\nbundle_command = "python -m research.x --out no/such"\n')
+    assert code == 2 and len(err) == 1
+    assert "does not exist; build it with: python -m research.x --out no/such." in err[0]
+
+
+@pytest.mark.parametrize("name", ["brain_synthetic.toml", "brain_replay.toml"])
+def test_the_item_5_cells_hold_their_design_and_a_build_command(name):
+    from brave_sim.scenario import read_scenario_toml
+
+    data = read_scenario_toml(SCENARIOS / name)
+    assert data["decoder"]["bundle_command"].startswith("python -m research.study.")
+    assert data["control"]["design"] in ("discrete", "voice_gated", "velocity")
+    assert len(data["sweep"]["subject_overrides"]) >= 5
+    sweep = data["sweep"]
+    assert "," not in str(sweep["ka"]) and "," not in str(sweep["kh"])  # one chosen cell

@@ -29,9 +29,10 @@ STACK_CV = ("trial", "subject")
 class BraveEnsemble(ClassifierMixin, BaseEstimator):
     """The BRAVE decoder on windows (n_windows, n_channels, n_samples) in µV.
 
-    members: any subset of ("lstm", "cnn", "rf", "ts", "csp"); one member alone is that model,
-        unstacked. "ts": OAS covariance -> tangent space -> LR (the TS+LR baseline); "csp":
-        CSP (6 components) -> shrinkage LDA (the CSP+LDA baseline).
+    members: any subset of brave_sim.decode.members.KNOWN_MEMBERS; one member alone is that
+        model, unstacked. "ts": OAS covariance -> tangent space -> LR (the TS+LR baseline);
+        "csp": CSP (6 components) -> shrinkage LDA (the CSP+LDA baseline); "eegnet": EEGNet-8,2
+        (kernel 0.5 s, dropout 0.25); "bplstm": the LSTM on mu/beta log band powers.
     stack_cv: "trial" (default) makes the stacking folds of whole trials (`groups=`);
         "subject" makes them of whole subjects (`subject_ids=`, at least 2), falling back to
         trials when fit gets fewer than two subjects.
@@ -99,6 +100,19 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
                                  dropout=self.dropout, epochs=self.epochs,
                                  batch_size=self.batch_size, random_state=self.random_state,
                                  n_threads=self.n_threads, **self._stopping())
+        if name == "eegnet":
+            from brave_sim.decode.eegnet import EEGNetClassifier
+            return EEGNetClassifier(kernel_length=2 * max(4, round(0.256 * self.sfreq)),
+                                    epochs=self.epochs, batch_size=self.batch_size,
+                                    random_state=self.random_state, n_threads=self.n_threads,
+                                    **self._stopping())
+        if name == "bplstm":
+            from brave_sim.decode.bandpower_lstm import BandPowerLSTMClassifier
+            return BandPowerLSTMClassifier(sfreq=self.sfreq, hidden=self.lstm_hidden,
+                                           dropout=min(self.dropout, 0.3), epochs=self.epochs,
+                                           batch_size=self.batch_size,
+                                           random_state=self.random_state,
+                                           n_threads=self.n_threads, **self._stopping())
         if name == "rf":
             return RFClassifier(n_estimators=self.n_estimators, n_csp=self.n_csp,
                                 random_state=self.random_state, n_jobs=self.n_threads)

@@ -16,7 +16,7 @@ import numpy as np
 
 from brave_sim.decode.datasets import (DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, expand_paths, load_trials,
                                        parse_event_map)
-from brave_sim.decode.evaluate import ALL_MODELS
+from brave_sim.decode.evaluate import ALL_MODELS, DEFAULT_MODELS, EXTRA_NETS
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 from brave_sim.progress import Progress, add_quiet_flag
@@ -47,7 +47,8 @@ def register(subparsers) -> None:
     p.add_argument("--protocol", choices=("within", "loso"), default="loso",
                    help="loso (default): folds of whole subjects, tested on subjects never trained "
                         "on; within: CV per subject grouped by trial")
-    p.add_argument("--models", default=",".join(ALL_MODELS))
+    p.add_argument("--models", default=",".join(DEFAULT_MODELS),
+                   help=f"comma list of {','.join(ALL_MODELS)} (default {','.join(DEFAULT_MODELS)})")
     p.add_argument("--folds", type=int, default=5,
                    help="K folds (default 5); with loso, K at least the number of subjects leaves "
                         "one subject out at a time")
@@ -159,8 +160,9 @@ def run_eval(args) -> int:
     for model in model_params:
         if model not in names:
             raise BraveError(f"--set names the model {model!r}, which is not in --models.")
-    if "ensemble" in names:
-        model_params["ensemble"] = {**ensemble_settings(args), **model_params.get("ensemble", {})}
+    for name in ("ensemble",) + EXTRA_NETS:  # the extra nets train (early stopping) as its members
+        if name in names:
+            model_params[name] = {**ensemble_settings(args), **model_params.get(name, {})}
     if args.folds is not None and args.folds < 2:
         raise BraveError("--folds must be at least 2.")
     if args.window < 8 or args.step < 1:

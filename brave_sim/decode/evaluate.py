@@ -26,7 +26,11 @@ from brave_sim.errors import BraveError
 from brave_sim.progress import tasks_of
 
 PROTOCOLS = ("within", "loso", "holdout")
-ALL_MODELS = ("ensemble",) + MEMBER_NAMES + ("csp_lda", "ts_lr")
+#: Nets beside the paper's members, each scored alone like them (trained as the ensemble's).
+EXTRA_NETS = ("eegnet", "bplstm")
+ALL_MODELS = ("ensemble",) + MEMBER_NAMES + EXTRA_NETS + ("csp_lda", "ts_lr")
+#: What `brave eval` scores unless --models says otherwise: EEGNet is a baseline to beat.
+DEFAULT_MODELS = ("ensemble",) + MEMBER_NAMES + ("eegnet", "csp_lda", "ts_lr")
 
 #: A model factory: (sfreq, ch_names, seed) -> an unfitted scikit-learn classifier on
 #: windows (n, n_channels, n_samples) in µV.
@@ -66,10 +70,10 @@ def _member_factory(member: str) -> ModelFactory:
 
 
 def default_model_factories() -> dict[str, ModelFactory]:
-    """The six models of the BRAVE evaluation, keyed as in results.json."""
+    """The models of the BRAVE evaluation, keyed as in results.json."""
     return {
         "ensemble": _member_factory("ensemble"),
-        **{name: _member_factory(name) for name in MEMBER_NAMES},
+        **{name: _member_factory(name) for name in MEMBER_NAMES + EXTRA_NETS},
         "csp_lda": lambda sfreq, ch_names, seed, **p: make_csp_lda(**p),
         "ts_lr": lambda sfreq, ch_names, seed, **p: make_ts_lr(seed=seed, **p),
     }

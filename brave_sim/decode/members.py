@@ -25,6 +25,8 @@ MEMBERS: dict[str, Member] = {
     "rf": Member(paper=True, bundled="forest"),
     "ts": Member(paper=False, bundled="beside"),    # tangent space + LR (the TS+LR baseline)
     "csp": Member(paper=False, bundled=None),       # CSP + shrinkage LDA (the CSP+LDA baseline)
+    "eegnet": Member(paper=False, bundled="net"),   # EEGNet-8,2 (braindecode; the EEGNet baseline)
+    "bplstm": Member(paper=False, bundled="net"),   # LSTM on mu/beta log band powers (issue 17)
 }
 
 #: The paper's ensemble (the default members).

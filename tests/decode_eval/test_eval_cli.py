@@ -8,7 +8,8 @@ from brave_sim.cli import main
 
 EVENTS = "T1=left,T2=right"
 TINY = ["--set", "ensemble.epochs=1", "--set", "ensemble.n_estimators=10", "--set", "ensemble.cv=2",
-        "--set", "lstm.epochs=1", "--set", "cnn.epochs=1", "--set", "rf.n_estimators=10"]
+        "--set", "lstm.epochs=1", "--set", "cnn.epochs=1", "--set", "rf.n_estimators=10",
+        "--set", "eegnet.epochs=1"]
 #: The defaults before the headline configuration became brave eval's own (round 8, issue 15).
 EARLIER = ["--protocol", "within", "--window", "150", "--step", "25", "--align", "none",
            "--val-fraction", "0", "--stack-cv", "trial", "--stack-folds", "4"]
@@ -27,7 +28,7 @@ def test_results_json_holds_every_model(eval_run):
     code, out = eval_run
     assert code == 0
     results = json.loads((out / "results.json").read_text())
-    assert set(results["models"]) == {"ensemble", "lstm", "cnn", "rf", "csp_lda", "ts_lr"}
+    assert set(results["models"]) == {"ensemble", "lstm", "cnn", "rf", "eegnet", "csp_lda", "ts_lr"}
     for name, entry in results["models"].items():
         assert entry["available"], name
         assert 0.0 <= entry["accuracy"] <= 1.0
@@ -121,7 +122,7 @@ def test_defaults_are_the_headline_configuration():
 
     args = build_parser().parse_args(["eval", "--train", "x.edf", "--events", EVENTS, "--out", "o"])
     assert (args.protocol, args.folds, args.align, args.window, args.step) == ("loso", 5, "euclidean", 500, 500)
-    assert (args.sweep, args.tsne_points, args.models) == ("none", 0, "ensemble,lstm,cnn,rf,csp_lda,ts_lr")
+    assert (args.sweep, args.tsne_points, args.models) == ("none", 0, "ensemble,lstm,cnn,rf,eegnet,csp_lda,ts_lr")
     assert ensemble_settings(args) == {"cv": 3, "stack_cv": "subject", "val_fraction": 0.2, "patience": 6}
 
 

@@ -82,22 +82,7 @@ class BandPowerLSTMClassifier(_TorchWindowClassifier):
                  batch_size=64, lr=2e-3, weight_decay=1e-3, random_state=0, n_threads=1,
                  val_fraction=0.0, patience=None, val_metric="loss", jitter_scale=0.0,
                  jitter_noise=0.0):
-        self.sfreq = sfreq
-        self.hidden = hidden
-        self.frame_s = frame_s
-        self.hop_s = hop_s
-        self.dropout = dropout
-        self.epochs = epochs
-        self.batch_size = batch_size
-        self.lr = lr
-        self.weight_decay = weight_decay
-        self.random_state = random_state
-        self.n_threads = n_threads
-        self.val_fraction = val_fraction
-        self.patience = patience
-        self.val_metric = val_metric
-        self.jitter_scale = jitter_scale
-        self.jitter_noise = jitter_noise
+        self._keep(locals())
 
     def _build(self, n_channels, n_samples, n_classes):
         return BandPowerLSTM(n_channels, n_samples, n_classes, float(self.sfreq), self.hidden,

@@ -50,21 +50,7 @@ class EEGNetClassifier(_TorchWindowClassifier):
     def __init__(self, F1=8, D=2, kernel_length=64, dropout=0.25, epochs=30, batch_size=64,
                  lr=1e-3, weight_decay=1e-3, random_state=0, n_threads=1, val_fraction=0.0,
                  patience=None, val_metric="loss", jitter_scale=0.0, jitter_noise=0.0):
-        self.F1 = F1
-        self.D = D
-        self.kernel_length = kernel_length
-        self.dropout = dropout
-        self.epochs = epochs
-        self.batch_size = batch_size
-        self.lr = lr
-        self.weight_decay = weight_decay
-        self.random_state = random_state
-        self.n_threads = n_threads
-        self.val_fraction = val_fraction
-        self.patience = patience
-        self.val_metric = val_metric
-        self.jitter_scale = jitter_scale
-        self.jitter_noise = jitter_noise
+        self._keep(locals())
 
     def _build(self, n_channels, n_samples, n_classes):
         return EEGNetModule(n_channels, n_samples, n_classes, self.F1, self.D, self.kernel_length,

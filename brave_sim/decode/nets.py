@@ -82,6 +82,12 @@ class _TorchWindowClassifier(ClassifierMixin, BaseEstimator):
     def _build(self, n_channels: int, n_samples: int, n_classes: int) -> nn.Module:
         raise NotImplementedError
 
+    def _keep(self, params: dict) -> None:
+        """Store __init__'s arguments unchanged (scikit-learn's rule): `self._keep(locals())`."""
+        for name, value in params.items():
+            if name not in ("self", "__class__"):
+                setattr(self, name, value)
+
     def fit(self, X, y, groups=None, subject_ids=None):
         """Train for `epochs` epochs, or, with `val_fraction` > 0, early-stop on held-out units.
 

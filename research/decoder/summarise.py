@@ -4,7 +4,7 @@ Usage: .venv/bin/python -m research.decoder.summarise [RUN...]
        .venv/bin/python -m research.decoder.summarise --paired RUN MODEL_A MODEL_B [--trial]
        .venv/bin/python -m research.decoder.summarise --epochs RUN
 (--paired: per-subject window accuracy (--trial: trial-vote accuracy) of two models of one
-run, their mean difference, how many subjects each wins, and the Wilcoxon signed-rank p-value
+run (MODEL_B may be OTHER_RUN/MODEL, a run on the same folds, or "chance"), their mean difference, how many subjects each wins, and the Wilcoxon signed-rank p-value
 over subjects; --epochs: the epochs early stopping chose in each fold, per deep member)
 """
 import json
@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parents[2] / "docs" / "results"  # the runs' results.json
-ORDER = ("ensemble", "lstm", "cnn", "rf", "csp_lda", "ts_lr")
+ORDER = ("ensemble", "lstm", "bplstm", "cnn", "rf", "eegnet", "csp_lda", "ts_lr")
 
 
 def table(run: Path) -> str:
@@ -55,8 +55,9 @@ def sweep_table(run: Path) -> str:
 def paired(run: Path, a: str, b: str, key: str = "per_subject") -> str:
     from scipy.stats import wilcoxon
 
-    r = json.loads((run / "results.json").read_text())
-    sa, sb = r["models"][a][key], r["models"][b][key]
+    sa, sb = _subject_scores(run, a, key), _subject_scores(run, b, key)
+    if sb is None:
+        sb = {s: 0.5 for s in sa}
     subjects = sorted(sa)
     d = [sa[s] - sb[s] for s in subjects]
     p = wilcoxon([sa[s] for s in subjects], [sb[s] for s in subjects]).pvalue
@@ -66,6 +67,17 @@ def paired(run: Path, a: str, b: str, key: str = "per_subject") -> str:
     return (f"{run.name}: {a} - {b} per subject {sum(d) / len(d):+.4f} ({what}), "
             f"{a} better on {wins}, worse on {losses} of {len(d)} subjects, Wilcoxon p = {p:.3f}; "
             f"{reach} subjects reach >= 0.70 with {a}")
+
+
+def _subject_scores(run: Path, model: str, key: str):
+    """{subject: accuracy} of MODEL in RUN, or of OTHER_RUN/MODEL (the same folds in another
+    run); None for "chance" (0.5 for every subject: two classes)."""
+    if model == "chance":
+        return None
+    if "/" in model:
+        other, model = model.split("/", 1)
+        run = run.parent / other
+    return json.loads((run / "results.json").read_text())["models"][model][key]
 
 
 def chosen_epochs(run: Path) -> str:

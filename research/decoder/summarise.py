@@ -2,7 +2,7 @@
 
 Usage: .venv/bin/python -m research.decoder.summarise [RUN...]
        .venv/bin/python -m research.decoder.summarise --paired RUN MODEL_A MODEL_B [--trial]
-       .venv/bin/python -m research.decoder.summarise --epochs RUN
+       .venv/bin/python -m research.decoder.summarise --epochs RUN [MODEL]
 (--paired: per-subject window accuracy (--trial: trial-vote accuracy) of two models of one
 run (MODEL_B may be OTHER_RUN/MODEL, a run on the same folds, or "chance"), their mean difference, how many subjects each wins, and the Wilcoxon signed-rank p-value
 over subjects; --epochs: the epochs early stopping chose in each fold, per deep member)
@@ -80,12 +80,12 @@ def _subject_scores(run: Path, model: str, key: str):
     return json.loads((run / "results.json").read_text())["models"][model][key]
 
 
-def chosen_epochs(run: Path) -> str:
+def chosen_epochs(run: Path, model: str = "ensemble") -> str:
     """Per fold: the best validation epoch / epochs run of each deep member's final fit, and
     the best epochs of its stacking-fold fits (all chosen on training subjects only)."""
     r = json.loads((run / "results.json").read_text())
     lines = [f"{run.name}: epochs chosen by early stopping (final fit best/run; stacking folds best)"]
-    for row in r["models"]["ensemble"]["per_fold"]:
+    for row in r["models"][model]["per_fold"]:
         t = row.get("training") or {}
         parts = []
         for name, rep in (t.get("final") or {}).items():
@@ -102,7 +102,7 @@ if __name__ == "__main__":
         print(paired(HERE / sys.argv[2], sys.argv[3], sys.argv[4], key))
         raise SystemExit(0)
     if sys.argv[1:2] == ["--epochs"]:
-        print(chosen_epochs(HERE / sys.argv[2]))
+        print(chosen_epochs(HERE / sys.argv[2], *sys.argv[3:4]))
         raise SystemExit(0)
     runs = [HERE / a for a in sys.argv[1:]] or sorted(p.parent for p in HERE.glob("*/results.json"))
     for run in runs:

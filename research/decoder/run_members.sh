@@ -47,6 +47,10 @@ stage_members_window3_eegnet() {  # 1.2 s windows: EEGNet-8,2 alone (the same fo
     --out $R/eegmmidb49_loso3_members_window_eegnet \
     --title "EEGMMIDB 49 subjects, 3 folds of unseen subjects, 1.2 s windows, EEGNet-8,2"
 }
+stage_members_trial3_old_lstm() {  # added after the bplstm run (listed as such): the paper's LSTM, same folds
+  brave eval --train $COHORT $COMMON --models lstm --out $R/eegmmidb49_loso3_members_trial_lstm \
+    --title "EEGMMIDB 49 subjects, 3 folds of unseen subjects, whole trials, the paper's LSTM"
+}
 
 stages=("$@")
 [ ${#stages[@]} -gt 0 ] || stages=(members_trial3_cheap members_trial3_rf_ts members_window3_cheap

@@ -2,9 +2,9 @@
 
 Usage: .venv/bin/python -m research.decoder.summarise [RUN...]
        .venv/bin/python -m research.decoder.summarise --paired RUN MODEL_A MODEL_B [--trial]
-       .venv/bin/python -m research.decoder.summarise --epochs RUN
+       .venv/bin/python -m research.decoder.summarise --epochs RUN [MODEL]
 (--paired: per-subject window accuracy (--trial: trial-vote accuracy) of two models of one
-run, their mean difference, how many subjects each wins, and the Wilcoxon signed-rank p-value
+run (MODEL_B may be OTHER_RUN/MODEL, a run on the same folds, or "chance"), their mean difference, how many subjects each wins, and the Wilcoxon signed-rank p-value
 over subjects; --epochs: the epochs early stopping chose in each fold, per deep member)
 """
 import json
@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parents[2] / "docs" / "results"  # the runs' results.json
-ORDER = ("ensemble", "lstm", "cnn", "rf", "csp_lda", "ts_lr")
+ORDER = ("ensemble", "lstm", "bplstm", "cnn", "rf", "eegnet", "csp_lda", "ts_lr")
 
 
 def table(run: Path) -> str:
@@ -55,8 +55,9 @@ def sweep_table(run: Path) -> str:
 def paired(run: Path, a: str, b: str, key: str = "per_subject") -> str:
     from scipy.stats import wilcoxon
 
-    r = json.loads((run / "results.json").read_text())
-    sa, sb = r["models"][a][key], r["models"][b][key]
+    sa, sb = _subject_scores(run, a, key), _subject_scores(run, b, key)
+    if sb is None:
+        sb = {s: 0.5 for s in sa}
     subjects = sorted(sa)
     d = [sa[s] - sb[s] for s in subjects]
     p = wilcoxon([sa[s] for s in subjects], [sb[s] for s in subjects]).pvalue
@@ -68,12 +69,23 @@ def paired(run: Path, a: str, b: str, key: str = "per_subject") -> str:
             f"{reach} subjects reach >= 0.70 with {a}")
 
 
-def chosen_epochs(run: Path) -> str:
+def _subject_scores(run: Path, model: str, key: str):
+    """{subject: accuracy} of MODEL in RUN, or of OTHER_RUN/MODEL (the same folds in another
+    run); None for "chance" (0.5 for every subject: two classes)."""
+    if model == "chance":
+        return None
+    if "/" in model:
+        other, model = model.split("/", 1)
+        run = run.parent / other
+    return json.loads((run / "results.json").read_text())["models"][model][key]
+
+
+def chosen_epochs(run: Path, model: str = "ensemble") -> str:
     """Per fold: the best validation epoch / epochs run of each deep member's final fit, and
     the best epochs of its stacking-fold fits (all chosen on training subjects only)."""
     r = json.loads((run / "results.json").read_text())
     lines = [f"{run.name}: epochs chosen by early stopping (final fit best/run; stacking folds best)"]
-    for row in r["models"]["ensemble"]["per_fold"]:
+    for row in r["models"][model]["per_fold"]:
         t = row.get("training") or {}
         parts = []
         for name, rep in (t.get("final") or {}).items():
@@ -90,7 +102,7 @@ if __name__ == "__main__":
         print(paired(HERE / sys.argv[2], sys.argv[3], sys.argv[4], key))
         raise SystemExit(0)
     if sys.argv[1:2] == ["--epochs"]:
-        print(chosen_epochs(HERE / sys.argv[2]))
+        print(chosen_epochs(HERE / sys.argv[2], *sys.argv[3:4]))
         raise SystemExit(0)
     runs = [HERE / a for a in sys.argv[1:]] or sorted(p.parent for p in HERE.glob("*/results.json"))
     for run in runs:

@@ -13,7 +13,7 @@ BRAVE="nice -n 10 .venv/bin/brave"
 # brave eval's defaults became the headline configuration (whole 4 s trials, loso, aligned, early
 # stopping, stacked by subject); these runs were made with the old ones, so each line starts from them
 # (later flags on a line win, and --set ensemble.X overrides the --val-fraction/--stack-* flags).
-OLD_DEFAULTS="--protocol within --window 150 --step 25 --align none --val-fraction 0 --stack-cv trial --stack-folds 4 --sweep 63,100,150,200,250 --tsne-points 1500"
+OLD_DEFAULTS="--models ensemble,lstm,cnn,rf,csp_lda,ts_lr --protocol within --window 150 --step 25 --align none --val-fraction 0 --stack-cv trial --stack-folds 4 --sweep 63,100,150,200,250 --tsne-points 1500"
 brave_eval() { $BRAVE eval $OLD_DEFAULTS "$@"; }
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 # Deep members on 2 shared CPU cores: few epochs, stacking with 3 inner folds.

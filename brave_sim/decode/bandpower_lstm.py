@@ -14,6 +14,7 @@ import torch
 from torch import nn
 
 from brave_sim.decode.nets import _TorchWindowClassifier
+from brave_sim.errors import WindowTooShort
 
 #: The bands (Hz, [lo, hi)) whose log power the LSTM reads, per channel.
 MU_BETA = ((8.0, 13.0), (13.0, 30.0))
@@ -58,8 +59,8 @@ class BandPowerLSTM(nn.Module):
         self.register_buffer("scale", torch.ones(()))
         self.frontend = BandPowerFrontEnd(sfreq, MU_BETA, frame_s, hop_s)
         if self.frontend.n_frames(n_samples) < 1:
-            raise ValueError(f"windows of {n_samples} samples are shorter than one "
-                             f"{self.frontend.frame}-sample band-power frame")
+            raise WindowTooShort(f"windows of {n_samples} samples are shorter than one "
+                                 f"{self.frontend.frame}-sample band-power frame of bplstm; use a longer --window.")
         n_features = n_channels * self.frontend.n_bands
         self.norm = nn.BatchNorm1d(n_features)
         self.lstm = nn.LSTM(n_features, hidden, batch_first=True)

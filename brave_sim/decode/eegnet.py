@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from brave_sim.decode.nets import _TorchWindowClassifier
+from brave_sim.errors import WindowTooShort
 
 
 class EEGNetModule(nn.Module):
@@ -27,7 +28,7 @@ class EEGNetModule(nn.Module):
 
         self.register_buffer("scale", torch.ones(()))
         if n_samples < 32:
-            raise ValueError(f"windows of {n_samples} samples are too short for EEGNet (needs 32)")
+            raise WindowTooShort(f"windows of {n_samples} samples are too short for EEGNet (it needs at least 32); use a longer --window.")
         self.net = EEGNetv4(n_chans=n_channels, n_outputs=n_classes, n_times=n_samples, F1=F1, D=D,
                             F2=F1 * D, kernel_length=kernel_length, drop_prob=dropout)
 

@@ -11,6 +11,8 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 from torch import nn
 
+from brave_sim.errors import InputError, WindowTooShort
+
 #: What early stopping watches on the validation units.
 VAL_METRICS = ("loss", "balanced_accuracy")
 
@@ -34,7 +36,7 @@ class ShallowCNN(nn.Module):
         self.dropout = nn.Dropout(dropout)
         n_out = (n_samples - kernel + 1 - pool) // stride + 1
         if n_out < 1:
-            raise ValueError(f"windows of {n_samples} samples are too short for the CNN")
+            raise WindowTooShort(f"windows of {n_samples} samples are too short for the CNN; use a longer --window.")
         self.head = nn.Linear(n_filters * n_out, n_classes)
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
@@ -254,7 +256,8 @@ def validation_split(y: np.ndarray, groups=None, subject_ids=None, fraction: flo
         units, by = np.arange(n) // 20, "block"
     unique = np.unique(units)
     if len(unique) < 2:
-        raise ValueError("early stopping needs at least two subjects, trials or window blocks")
+        raise InputError("early stopping needs at least two subjects, trials or window blocks to hold some out; "
+                         "give more data or --val-fraction 0.")
     n_val = min(len(unique) - 1, max(1, int(round(fraction * len(unique)))))
     rng = np.random.default_rng(seed)
     n_classes = len(np.unique(y))
@@ -263,7 +266,8 @@ def validation_split(y: np.ndarray, groups=None, subject_ids=None, fraction: flo
         val = np.isin(units, held)
         if len(np.unique(y[val])) == n_classes and len(np.unique(y[~val])) == n_classes:
             return val, by, np.sort(held)
-    raise ValueError("could not hold out validation units that contain every class")
+    raise InputError("early stopping could not hold out validation data that contains every class; "
+                     "give more data or --val-fraction 0.")
 
 
 def _best_epoch(curve: list[dict], metric: str) -> int:

@@ -70,6 +70,9 @@ def test_holdout_run_on_other_recordings(data_dir, tmp_path):
     (["--folds", "1"], "at least 2"),
     (["--protocol", "loso"], "at least two subjects"),
     (["--test", "SAME"], "both --train and --test"),
+    (["--models", "eegnet", "--protocol", "within", "--folds", "2", "--window", "20", "--step", "20",
+      "--val-fraction", "0"],
+     "too short for EEGNet"),
 ])
 def test_bad_input_is_one_sentence_and_exit_2(data_dir, tmp_path, capsys, bad, message):
     recording = str(data_dir / "eeg/eegmmidb16/S002/S002R04.edf")
@@ -81,7 +84,7 @@ def test_bad_input_is_one_sentence_and_exit_2(data_dir, tmp_path, capsys, bad, m
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
-    assert len([line for line in err.strip().splitlines() if not line.startswith("[brave eval]")]) == 1
+    assert len([line for line in err.strip().splitlines() if not line.startswith(("[brave eval]", "[eval "))]) == 1
 
 
 def test_ica_option_fits_on_training_windows(data_dir, tmp_path):

@@ -42,6 +42,13 @@ def register(subparsers) -> None:
     p.add_argument("--train", nargs="+", required=True, metavar="FILE",
                    help="recordings, folders or globs (EDF/BDF/GDF/FIF) to cross-validate or train on")
     p.add_argument("--test", nargs="+", metavar="FILE", help="held-out recordings (then no CV: train -> test)")
+    p.add_argument("--calibration", nargs="+", metavar="FILE",
+                   help="with --test: each test subject's calibration recordings (matched by the "
+                        "subject id in the file name or header); the cohort model is adapted on "
+                        "them and scored on that subject's --test files (docs/evaluation.md)")
+    p.add_argument("--adapt", default="all",
+                   help="with --calibration: adaptation methods, comma list of "
+                        "none,recentre,recentre_meta,recentre_finetune (default all)")
     p.add_argument("--events", required=True, help="annotation=class map, e.g. T1=left,T2=right[,T0=rest]")
     p.add_argument("--out", required=True, type=Path, help="folder for results.json and the PNG plots")
     p.add_argument("--protocol", choices=("within", "loso"), default="loso",
@@ -151,6 +158,8 @@ def _concat(a: TrialSet, b: TrialSet) -> TrialSet:
 
 def run_eval(args) -> int:
     event_map = parse_event_map(args.events)
+    if args.calibration is not None:
+        return run_calibration_eval(args, event_map)
     names = [m.strip() for m in args.models.split(",") if m.strip()]
     unknown = [m for m in names if m not in ALL_MODELS]
     if unknown or not names:
@@ -183,6 +192,58 @@ def run_eval(args) -> int:
         results = _evaluate(args, names, model_params, event_map, channels, band, sweep, train_files,
                             test_files, progress)
     _write_and_print(args, results, event_map, band, model_params, train_files, test_files)
+    return 0
+
+
+def run_calibration_eval(args, event_map) -> int:
+    """The calibration protocol (brave_sim.decode.transfer_eval): bad input before training."""
+    from brave_sim.decode.evaluate import default_model_factories
+    from brave_sim.decode.transfer import METHODS
+    from brave_sim.decode.transfer_eval import evaluate_calibration
+
+    if not args.test:
+        raise BraveError("--calibration needs --test: the recordings each calibrated subject is scored on.")
+    if args.models != ",".join(ALL_MODELS) or args.ica or args.sweep.lower() != "none":
+        raise BraveError("--models, --ica and --sweep do not apply with --calibration (it scores the "
+                         "adapted ensemble and its three calibration baselines).")
+    methods = METHODS if args.adapt == "all" else tuple(m.strip() for m in args.adapt.split(",") if m.strip())
+    if not methods or any(m not in METHODS for m in methods):
+        raise BraveError(f"--adapt {args.adapt!r} must name some of {', '.join(METHODS)} (or all).")
+    params = parse_model_params(args.set)
+    if set(params) - {"ensemble"}:
+        raise BraveError("with --calibration, --set takes ensemble.PARAM=VALUE only.")
+    params = {**ensemble_settings(args), **params.get("ensemble", {})}
+    train_files, cal_files, test_files = (expand_paths(x) for x in (args.train, args.calibration, args.test))
+    if set(train_files) & (set(cal_files) | set(test_files)) or set(cal_files) & set(test_files):
+        raise BraveError("a file is in two of --train, --calibration and --test.")
+    if args.window < 8 or args.step < 1:
+        raise BraveError("--window must be at least 8 samples and --step at least 1.")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BraveError(f"cannot create the output folder {args.out} ({exc.strerror}).") from None
+    import torch
+    torch.set_num_threads(1)
+    band = _band(args.band)
+    load_kw = dict(ch_names=_channels(args.channels), sfreq=args.sfreq, band=band, tmin=args.tmin,
+                   tmax=args.tmax)
+    t0 = time.time()
+    with Progress("brave eval", quiet=args.quiet) as progress:
+        results = evaluate_calibration(train_files, cal_files, test_files, event_map, load_kw,
+                                       default_model_factories()["ensemble"], params, methods,
+                                       args.window, args.step, args.seed, progress,
+                                       log=(lambda m: None) if args.quiet else print)
+    results.update(wall_seconds=round(time.time() - t0, 1), events=event_map,
+                   band=list(band) if band else None, ensemble_params=params,
+                   train_files=[str(p) for p in train_files],
+                   calibration_files=[str(p) for p in cal_files], test_files=[str(p) for p in test_files])
+    (args.out / "results.json").write_text(json.dumps(results, indent=1))
+    for name, entry in results["models"].items():
+        paired = results["paired"].get(name)
+        print(f"{name:26s} trial accuracy {entry['accuracy']:.3f}  balanced {entry['balanced_accuracy']:.3f}"
+              + (f"  vs {paired['against']}: {paired['better']} better / {paired['worse']} worse, "
+                 f"p={paired['wilcoxon_p']:.3g}" if paired else ""))
+    print(f"wrote {args.out / 'results.json'}")
     return 0
 
 

@@ -36,7 +36,24 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stack-cv", choices=("trial", "subject"), default="trial",
                    help="stacking folds of whole trials or whole subjects")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--from", dest="from_bundle", metavar="BUNDLE",
+                   help="adapt this pretrained bundle (e.g. models/eegmmidb_cohort) to the session "
+                        "instead of training from scratch; the bundle's own filters, window and "
+                        "members are used and the training options above are ignored")
+    p.add_argument("--adapt", default="recentre_meta",
+                   help="with --from: none, recentre, recentre_meta (default) or recentre_finetune "
+                        "(brave_sim.decode.transfer)")
     add_quiet_flag(p)
+
+
+def _check_from(args):
+    """--from BUNDLE: the bundle is verified and the method known before anything is recorded."""
+    from brave_sim.decode.bundle import verify_bundle
+    from brave_sim.decode.transfer import METHODS
+
+    if args.adapt not in METHODS:
+        raise BraveError(f"--adapt {args.adapt!r} is unknown; use one of {', '.join(METHODS)}.")
+    return verify_bundle(args.from_bundle)
 
 
 def _settings(args):
@@ -71,6 +88,8 @@ def _settings(args):
 def cmd_train(args) -> int:
     from brave_sim.decode.train import synthetic_raws, train_bundle
 
+    if args.from_bundle:
+        return _train_from(args)
     settings = _settings(args)
     if args.synthetic_subjects:
         if args.files:
@@ -103,9 +122,31 @@ def cmd_train(args) -> int:
     return 0
 
 
+def _train_from(args) -> int:
+    """brave train --from BUNDLE --files ...: the files are one wearer's calibration session."""
+    from brave_sim.decode.datasets import expand_paths, parse_event_map
+    from brave_sim.decode.transfer_bundle import adapt_bundle
+    from brave_sim.eeg.recordings import load_recording
+
+    _check_from(args)
+    if args.synthetic_subjects or not args.files or not args.events:
+        raise BraveError("--from needs --files (the wearer's recordings) and --events, not "
+                         "--synthetic-subjects.")
+    event_map = parse_event_map(args.events)
+    files = expand_paths(args.files)
+    raws = [load_recording(f) for f in files]
+    adapt_bundle(args.from_bundle, raws, event_map, args.out, args.adapt,
+                 subjects=["wearer"] * len(raws),
+                 metadata={"data": {"kind": "recordings", "files": [str(f) for f in files]}},
+                 log=(lambda m: None) if args.quiet else print)
+    return 0
+
+
 def cmd_calibrate(args) -> int:
     from brave_sim.decode.train import train_bundle
 
+    if args.from_bundle:
+        return _calibrate_from(args)
     settings = _settings(args)
     if args.rest_false is not None and (not 0 <= args.rest_false < 1 or args.operating_trials < 2):
         raise BraveError("--rest-false is a share of the rest decisions, in [0, 1), and "
@@ -119,6 +160,26 @@ def cmd_calibrate(args) -> int:
                                         "trials_per_class": args.trials, "subject": args.subject,
                                         "cohort_seed": args.cohort_seed, "seed": args.seed}},
                      progress=progress)
+        if args.rest_false is not None:
+            set_operating_point(args, Path(args.out), progress=progress)
+    return 0
+
+
+def _calibrate_from(args) -> int:
+    """brave calibrate --from BUNDLE: cue the bundle's classes, then adapt the bundle."""
+    from brave_sim.decode.transfer_bundle import adapt_bundle
+
+    manifest = _check_from(args)
+    classes = tuple(manifest["classes"])
+    with Progress("brave calibrate", quiet=args.quiet) as progress:
+        raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
+                                 rest_s=args.rest_s, subject=args.subject, classes=classes,
+                                 cohort_seed=args.cohort_seed, progress=progress)
+        adapt_bundle(args.from_bundle, [raw], {c: c for c in classes}, args.out, args.adapt,
+                     metadata={"data": {"kind": "calibration session", "source": args.source,
+                                        "trials_per_class": args.trials, "subject": args.subject,
+                                        "cohort_seed": args.cohort_seed, "seed": args.seed}},
+                     log=(lambda m: None) if args.quiet else print)
         if args.rest_false is not None:
             set_operating_point(args, Path(args.out), progress=progress)
     return 0

@@ -41,11 +41,13 @@ DEFAULT_METHOD = "recentre_meta"
 MIN_TRIALS_PER_CLASS = 5
 
 
-def check_calibration(y_cal, classes, groups=None, minimum: int = MIN_TRIALS_PER_CLASS) -> dict:
+def check_calibration(y_cal, classes, groups=None, minimum: int | None = None) -> dict:
     """{class: n trials} of a calibration session, or a BraveError saying why it is unusable.
 
-    groups: the trial id of each window (None: every window is its own trial).
+    groups: the trial id of each window (None: every window is its own trial); minimum: trials
+    a class needs (None: MIN_TRIALS_PER_CLASS).
     """
+    minimum = MIN_TRIALS_PER_CLASS if minimum is None else int(minimum)
     y = np.asarray(y_cal).astype(str)
     trial = np.arange(len(y)) if groups is None else np.asarray(groups)
     counts = {str(c): int(len(np.unique(trial[y == str(c)]))) for c in classes}

@@ -26,9 +26,19 @@ EARLIER_SWEEP = "63,100,150,200,250"
 #: Whole trials: one 500-sample (4 s at 125 Hz) window per EEGMMIDB trial.
 HEADLINE_WINDOW = 500
 
+CALIBRATION_HELP = ("with --test: each test subject's calibration recordings (matched by the subject id "
+                    "in the file name or header); the cohort model is adapted on them and scored on "
+                    "that subject's --test files (docs/evaluation.md, issue 17)")
+ADAPT_HELP = ("with --calibration: adaptation methods, a comma list of none, recentre, recentre_meta, "
+              "recentre_finetune (brave_sim.decode.transfer), or all (default)")
+
 EXAMPLE = """\
 example (the headline run: 49 EEGMMIDB subjects, 5 folds of unseen subjects):
   brave eval --train ../shared/data/eeg/eegmmidb16 --events T1=left,T2=right --out runs/eval49
+
+the calibration protocol (issue 17: the cohort adapted on each test subject's R04, scored on R08+R12):
+  brave eval --train COHORT/S0[0-3]* --calibration S051/S051R04.edf --test S051/S051R08.edf \
+    S051/S051R12.edf --events T1=left,T2=right --out runs/cal
 
 the earlier defaults (within-subject folds, 1.2 s windows, no alignment, no early stopping) are
   --protocol within --window 150 --step 25 --align none --val-fraction 0 --stack-cv trial
@@ -42,13 +52,8 @@ def register(subparsers) -> None:
     p.add_argument("--train", nargs="+", required=True, metavar="FILE",
                    help="recordings, folders or globs (EDF/BDF/GDF/FIF) to cross-validate or train on")
     p.add_argument("--test", nargs="+", metavar="FILE", help="held-out recordings (then no CV: train -> test)")
-    p.add_argument("--calibration", nargs="+", metavar="FILE",
-                   help="with --test: each test subject's calibration recordings (matched by the "
-                        "subject id in the file name or header); the cohort model is adapted on "
-                        "them and scored on that subject's --test files (docs/evaluation.md)")
-    p.add_argument("--adapt", default="all",
-                   help="with --calibration: adaptation methods, comma list of "
-                        "none,recentre,recentre_meta,recentre_finetune (default all)")
+    p.add_argument("--calibration", nargs="+", metavar="FILE", help=CALIBRATION_HELP)
+    p.add_argument("--adapt", default="all", help=ADAPT_HELP)
     p.add_argument("--events", required=True, help="annotation=class map, e.g. T1=left,T2=right[,T0=rest]")
     p.add_argument("--out", required=True, type=Path, help="folder for results.json and the PNG plots")
     p.add_argument("--protocol", choices=("within", "loso"), default="loso",

@@ -2,7 +2,7 @@
 
 A cross-subject decoder meets a new wearer whose EEG is shifted (anatomy, electrode contact,
 rhythm amplitudes). A short cue-based session of that wearer (e.g. one EEGMMIDB imagery run,
-~15 trials a class) adapts it; `adapt` is the one place this happens, for `brave eval
+15 trials, 7-8 a class) adapts it; `adapt` is the one place this happens, for `brave eval
 --calibration` and for `brave train/calibrate --from BUNDLE`. Methods (fixed names):
 
 - "none": the cohort model as trained, predicting with the cohort's own alignment matrix.

@@ -145,12 +145,12 @@ def _train_from(args) -> int:
 def cmd_calibrate(args) -> int:
     from brave_sim.decode.train import train_bundle
 
-    if args.from_bundle:
-        return _calibrate_from(args)
-    settings = _settings(args)
     if args.rest_false is not None and (not 0 <= args.rest_false < 1 or args.operating_trials < 2):
         raise BraveError("--rest-false is a share of the rest decisions, in [0, 1), and "
                          "--operating-trials at least 2 per class.")
+    if args.from_bundle:
+        return _calibrate_from(args)
+    settings = _settings(args)
     with Progress("brave calibrate", quiet=args.quiet) as progress:
         raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
                                  rest_s=args.rest_s, subject=args.subject,

@@ -210,7 +210,7 @@ def run_calibration_eval(args, event_map) -> int:
 
     if not args.test:
         raise BraveError("--calibration needs --test: the recordings each calibrated subject is scored on.")
-    if args.models != ",".join(ALL_MODELS) or args.ica or args.sweep.lower() != "none":
+    if args.models != ",".join(DEFAULT_MODELS) or args.ica or args.sweep.lower() != "none":
         raise BraveError("--models, --ica and --sweep do not apply with --calibration (it scores the "
                          "adapted ensemble and its three calibration baselines).")
     methods = METHODS if args.adapt == "all" else tuple(m.strip() for m in args.adapt.split(",") if m.strip())

@@ -92,6 +92,8 @@ def make_filter(scenario: Scenario, source, decoder=None):
 
 def make_decoder(scenario: Scenario, rng: np.random.Generator):
     cfg = scenario.decoder
+    if cfg.kind == "simulated" and cfg.model == "temporal":
+        return _temporal_decoder(scenario, rng)
     if cfg.kind == "simulated":
         confusion = (np.asarray(cfg.confusion, float) if cfg.confusion is not None
                      else default_confusion(cfg.accuracy))
@@ -110,6 +112,18 @@ def make_decoder(scenario: Scenario, rng: np.random.Generator):
         return _fresh_decoder(mod.OnlineDecoder, scenario.resolve(cfg.bundle), options)
     except ValueError as exc:
         raise BraveError(f"decoder bundle {cfg.bundle}: {exc}.") from None
+
+
+def _temporal_decoder(scenario: Scenario, rng: np.random.Generator):
+    """The temporal decoder model (fitted on a real decoder), at its fitted or a set accuracy."""
+    from brave_sim.sim.temporal_decoder import TemporalDecoderModel
+
+    cfg = scenario.decoder
+    path = scenario.resolve(cfg.fit_file) if cfg.fit_file else None
+    try:
+        return TemporalDecoderModel.from_fit(path, cfg.fit_subject, cfg.temporal_accuracy, rng)
+    except (OSError, KeyError, ValueError) as exc:
+        raise BraveError(f"decoder model 'temporal': {exc}.") from None
 
 
 #: Decoders loaded from bundles in this process, by (path, manifest mtime, options): loading and

@@ -90,6 +90,17 @@ class EEGConfig(_Section):
 class DecoderConfig(_Section):
     kind: Literal["simulated", "bundle"] = "simulated"
     bundle: Optional[str] = None
+    #: simulated: which MODEL of a decoder: "confusion" (each decision drawn independently
+    #: through `confusion` / `accuracy`) or "temporal" (a semi-Markov model of the decoded
+    #: label given the intent, fitted on a real decoder: brave_sim/sim/temporal_decoder.py)
+    model: Literal["confusion", "temporal"] = "confusion"
+    #: temporal: the fit file (unset: the shipped brave_sim/sim/temporal_decoder_fit.json)
+    fit_file: Optional[str] = None
+    #: temporal: whose fit ("pooled" or a subject of the fit file, e.g. "S003")
+    fit_subject: str = "pooled"
+    #: temporal: balanced accuracy of independent decisions on the fit's cue protocol (the
+    #: model moved toward a perfect decoder to reach it); unset: as fitted
+    temporal_accuracy: Optional[float] = Field(None, gt=0, lt=1)
     #: rows: true left/right/idle; columns: decoded left/right/idle (simulated decoder)
     confusion: Optional[list[list[float]]] = None
     accuracy: float = Field(0.8, ge=0, le=1)
@@ -120,6 +131,10 @@ class DecoderConfig(_Section):
                 raise ValueError("confusion entries must be >= 0 with positive row sums")
         if self.kind == "bundle" and not self.bundle:
             raise ValueError("kind = 'bundle' needs bundle = PATH")
+        if self.model != "temporal" and (self.temporal_accuracy is not None or self.fit_file):
+            raise ValueError("temporal_accuracy and fit_file belong to model = 'temporal'")
+        if self.model == "temporal" and self.confusion is not None:
+            raise ValueError("confusion belongs to model = 'confusion', not 'temporal'")
         return self
 
 

@@ -36,7 +36,8 @@ def sweep(args, name: str, ka: str, kh: str, seeds: int, base: int, extra: list[
     if not (out / "summary.json").is_file():
         cmd = [sys.executable, "-m", "brave_sim.cli", "sweep", str(args.scenario), "--ka", ka,
                "--kh", kh, "--seeds", str(seeds), "--base-seed", str(base), "--out", str(out),
-               "--quiet"] + (["--workers", str(args.workers)] if args.workers else [])
+               "--quiet"] + (["--serial"] if args.workers == 0 else
+                             ["--workers", str(args.workers)] if args.workers else [])
         for kv in args.settings + extra:
             cmd += ["--set", kv]
         print(" ".join(cmd[1:]), flush=True)
@@ -56,7 +57,8 @@ def cell(summary: dict, ka: float, kh: float) -> dict:
 def point(args, label: str, extra: list[str], ka_grid: str) -> dict:
     """Pick on the pick seeds, confirm on the fresh seeds: one row of the table."""
     pick = sweep(args, f"pick_{label}", ka_grid, args.kh, args.pick_seeds, args.pick_base, extra)
-    best = pick["best_with_decoder"] if ka_grid != "0" else pick["best"]
+    # best_with_decoder is written only when the overall best is voice alone (K_a = 0)
+    best = pick["best"] if ka_grid == "0" else pick.get("best_with_decoder", pick["best"])
     fresh = sweep(args, f"fresh_{label}", f"{best['ka']:g}", f"{best['kh']:g}", args.fresh_seeds,
                   args.fresh_base, extra)
     row = {k: cell(fresh, best["ka"], best["kh"]).get(k) for k in KEYS}
@@ -149,9 +151,9 @@ def main(argv=None) -> int:
     p.add_argument("--kh", default="0.12,0.2")
     p.add_argument("--pick-seeds", type=int, default=10)
     p.add_argument("--pick-base", type=int, default=100)
-    p.add_argument("--fresh-seeds", type=int, default=40)
+    p.add_argument("--fresh-seeds", type=int, default=30)
     p.add_argument("--fresh-base", type=int, default=5000)
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--workers", type=int, default=None, help="Ray workers; 0: in this process (--serial)")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
                    help="scenario override for every sweep (e.g. another control design)")
     p.add_argument("--fit-subject", default="pooled")

@@ -43,6 +43,16 @@ def decoded_runs(streams: Path, subject: str, budget: float) -> tuple[dict, dict
             for run, s in runs.items()}, pick
 
 
+def decoded_synthetic(streams: Path, k: int):
+    """(cue, decoded) of calibrated synthetic subject k at its bundle's own operating point."""
+    from brave_sim.decode.operating_point import decide_all
+
+    d = np.load(streams / f"syn_s{k}.npz")
+    return (d["cue"].astype(object), decide_all(d["probabilities"], [str(c) for c in d["classes"]],
+                                                float(d["threshold"]), float(d["hysteresis"]))), \
+        {"threshold": float(d["threshold"]), "hysteresis": float(d["hysteresis"])}
+
+
 def check(fit: dict, sequences, replicates: int, seed: int) -> dict:
     """The real statistics against the model's on the same cue sequences: per statistic the
     real value, the replicates' mean and 95% interval, and whether the real one is inside."""
@@ -75,6 +85,8 @@ def main(argv=None) -> int:
     p.add_argument("--subjects", default=SUBJECTS)
     p.add_argument("--rest-false", type=float, default=0.05, help="the operating point's budget")
     p.add_argument("--replicates", type=int, default=200)
+    p.add_argument("--synthetic", default="0-4",
+                   help="FIRST-LAST calibrated synthetic subjects streamed (stream_synthetic_decoders.py); '' for none")
     p.add_argument("--out", type=Path, default=Path("docs/results/study/decoder_model_fit"))
     p.add_argument("--model-file", type=Path, default=Path("brave_sim/sim/temporal_decoder_fit.json"))
     args = p.parse_args(argv)
@@ -90,11 +102,30 @@ def main(argv=None) -> int:
     for s in subjects:
         fits[s] = fit(seqs[s], rate, window_s, prior=pooled, subjects=[s],
                       operating_point={k: data[s][1][k] for k in ("threshold", "hysteresis")}, **about)
+    syn = {}
+    if args.synthetic:
+        lo, hi = (int(x) for x in args.synthetic.split("-"))
+        syn = {f"syn_s{k}": decoded_synthetic(args.streams, k) for k in range(lo, hi + 1)}
+        about_syn = dict(source="synthetic cohort 7: calibrated bundle (make_calibrated_bundles.py) on "
+                                "its separate scoring session (seed 2000 + k), at its own operating point",
+                         reference_protocol_from="pooled")
+        fits["synthetic_pooled"] = fit([q for q, _ in syn.values()], rate, window_s,
+                                       subjects=sorted(syn), **about_syn)
+        for name, (q, op) in syn.items():
+            fits[name] = fit([q], rate, window_s, prior=fits["synthetic_pooled"], subjects=[name],
+                             operating_point=op, **about_syn)
+        for name in ["synthetic_pooled"] + sorted(syn):  # one protocol: accuracies comparable
+            fits[name]["reference_protocol"] = dict(pooled["reference_protocol"])
+        for name, (q, _) in syn.items():
+            seqs[name] = [q]
+        seqs["synthetic_pooled"] = [q for q, _ in syn.values()]
     report = {"fits": fits, "validation_in_sample": {}, "validation_R08_to_R12": {},
               "replicates": args.replicates, "knob": {}}
     for k, (name, f) in enumerate(fits.items()):
         report["validation_in_sample"][name] = check(
             f, [q for s in (subjects if name == "pooled" else [name]) for q in seqs[s]], args.replicates, k)
+    for name in fits:
+        report["validation_R08_to_R12"].setdefault(name, {})
     pooled08 = fit([data[s][0]["R08"] for s in subjects], rate, window_s, subjects=subjects)
     report["validation_R08_to_R12"]["pooled"] = check(pooled08, [data[s][0]["R12"] for s in subjects],
                                                       args.replicates, 100)

@@ -209,6 +209,11 @@ def honest_line(cell: dict) -> str:
 
 def decoder_label(scenario) -> str:
     """What decided in these episodes, as the summary should name it."""
-    if scenario.decoder.kind == "simulated":
+    cfg = scenario.decoder
+    if cfg.kind == "simulated" and cfg.model == "temporal":
+        accuracy = ("as fitted" if cfg.temporal_accuracy is None
+                    else f"balanced accuracy {cfg.temporal_accuracy:g}")
+        return f"simulated (temporal model, fit {cfg.fit_subject}, {accuracy})"
+    if cfg.kind == "simulated":
         return "simulated (confusion model)"
     return f"bundle {scenario.decoder.bundle}"

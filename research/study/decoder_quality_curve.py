@@ -118,7 +118,13 @@ def plot(result: dict, path: Path) -> None:
                 label=f"voice alone: {100 * voice['success_rate']:.0f}% [{100 * voice['ci_low']:.0f}, "
                       f"{100 * voice['ci_high']:.0f}]")
     top.axhspan(100 * voice["ci_low"], 100 * voice["ci_high"], color="k", alpha=0.08)
+    other = result.get("reference_voice")  # voice alone of another run (e.g. another user)
+    if other:
+        top.axhline(100 * other["success_rate"], color="0.4", ls="-.",
+                    label=f"{other['name']}: {100 * other['success_rate']:.0f}% "
+                          f"[{100 * other['ci_low']:.0f}, {100 * other['ci_high']:.0f}]")
     top.set_ylabel("success within 30 s (%)")
+    top.set_ylim(0, 103)
     share = [100 * (r["decoder_travel_share"] or 0) for r in rows]
     bottom.errorbar(x, share, yerr=[[s - 100 * (r["decoder_travel_share_ci_low"] or 0) for s, r in zip(share, rows)],
                                     [100 * (r["decoder_travel_share_ci_high"] or 0) - s for s, r in zip(share, rows)]],
@@ -126,15 +132,13 @@ def plot(result: dict, path: Path) -> None:
     bottom.axhline(0, color="k", ls="--", label="voice alone: 0")
     bottom.set_ylabel("decoder share of travel (%)")
     bottom.set_xlabel("decoder accuracy (balanced, 3 classes, reference cue protocol)")
-    for ax in (top, bottom):
+    for ax in (top, bottom):  # where the real decoders sit (as fitted)
         for m in result.get("markers", []):
-            ax.axvline(m["accuracy"], color=m.get("color", "C3"), ls=":", lw=1)
+            ax.axvline(m["accuracy"], color=m.get("color", "C3"), ls=":", lw=1.2,
+                       label=m["label"] if ax is bottom else None)
         ax.grid(alpha=0.3)
-    for m in result.get("markers", []):
-        top.annotate(m["label"], (m["accuracy"], top.get_ylim()[0]), rotation=90, va="bottom",
-                     ha="right", fontsize=7, color=m.get("color", "C3"))
     top.legend(fontsize=8, loc="lower right")
-    bottom.legend(fontsize=8, loc="upper left")
+    bottom.legend(fontsize=7, loc="lower right")
     top.set_title("How good must a decoder be before the brain pays?\n"
                   "temporal decoder model (fitted on replayed EEGMMIDB), twin grasp, simulated user",
                   fontsize=9)
@@ -162,6 +166,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=Path("docs/results/study/decoder_quality_curve"))
     p.add_argument("--markers", type=Path, default=None,
                    help="JSON list of {label, accuracy} marking real decoders on the plot")
+    p.add_argument("--reference-voice", nargs=2, metavar=("CURVE_JSON", "NAME"), default=None,
+                   help="also draw the voice-alone line of another run's curve.json")
     p.add_argument("--plot-only", action="store_true")
     args = p.parse_args(argv)
     result_file = args.out / "curve.json"
@@ -189,6 +195,9 @@ def main(argv=None) -> int:
         result = json.loads(result_file.read_text())
     if args.markers:
         result["markers"] = json.loads(args.markers.read_text())
+    if args.reference_voice:
+        voice = json.loads(Path(args.reference_voice[0]).read_text())["voice_alone"]
+        result["reference_voice"] = dict(voice, name=args.reference_voice[1])
     note = (f"Scenario {result['scenario']} {' '.join(result['settings'])}; grid K_a {result['ka_grid']} x "
             f"K_h {result['kh_grid']} on pick seeds {result['pick_seeds'][0]}.. ({result['pick_seeds'][1]} each), "
             f"best cell on fresh seeds {result['fresh_seeds'][0]}.. ({result['fresh_seeds'][1]} episodes); "

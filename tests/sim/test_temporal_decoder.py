@@ -110,8 +110,11 @@ def _scenario(tmp_path, decoder: str):
 def test_scenario_keys_of_the_temporal_model_are_checked(tmp_path):
     from brave_sim.parts import make_decoder
 
+    from brave_sim.study.cli import decoder_label
+
     sc = load_scenario(_scenario(tmp_path, "model = 'temporal'\ntemporal_accuracy = 0.7"))
     assert isinstance(make_decoder(sc, np.random.default_rng(0)), TemporalDecoderModel)
+    assert decoder_label(sc) == "simulated (temporal model, fit pooled, balanced accuracy 0.7)"
     for bad in ("temporal_accuracy = 0.7",  # the confusion model has no such knob
                 "model = 'temporal'\ntemporal_accuracy = 1.5",
                 "model = 'hmm'",

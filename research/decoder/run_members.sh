@@ -37,6 +37,11 @@ stage_members_trial3_eegnet() {  # whole trials: EEGNet-8,2 alone (the same fold
   brave eval --train $COHORT $COMMON --models eegnet --out $R/eegmmidb49_loso3_members_trial_eegnet \
     --title "EEGMMIDB 49 subjects, 3 folds of unseen subjects, whole trials, EEGNet-8,2"
 }
+stage_members_trial3_eegnet_e60() {  # the same, epoch cap 60 (rule in docs/evaluation.md, before the run)
+  brave eval --train $COHORT $COMMON --models eegnet --set eegnet.epochs=60 \
+    --out $R/eegmmidb49_loso3_members_trial_eegnet_e60 \
+    --title "EEGMMIDB 49 subjects, 3 folds of unseen subjects, whole trials, EEGNet-8,2, up to 60 epochs"
+}
 stage_members_window3_cheap() {  # 1.2 s windows (150 samples, hop 75): bplstm alone vs the baselines
   brave eval --train $COHORT $COMMON --window 150 --step 75 --models bplstm,csp_lda,ts_lr \
     --out $R/eegmmidb49_loso3_members_window_bplstm \

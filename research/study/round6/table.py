@@ -15,14 +15,7 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    if n == 0:
-        return math.nan, math.nan
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return centre - half, centre + half
+from brave_sim.study.metrics import wilson_interval
 
 
 def _f(row, key):
@@ -55,7 +48,7 @@ def pooled(rows: list[dict], limit: float = 30.0) -> list[dict]:
         shares = [_f(r, "decoder_travel_share") for r in rs if not math.isnan(_f(r, "decoder_travel_share"))]
         gains = [_f(r, "hitl_gain_points") for r in rs if not math.isnan(_f(r, "hitl_gain_points"))]
         fm = [_f(r, "false_movements_per_min") for r in rs if not math.isnan(_f(r, "false_movements_per_min"))]
-        lo, hi = wilson(len(ok), n)
+        lo, hi = wilson_interval(len(ok), n)
         out.append({"ka": ka, "kh": kh, "n": n, "success": len(ok) / n, "ci": (lo, hi),
                     "share": dec / total if total > 0 else math.nan,
                     "share_range": (min(shares), max(shares)) if shares else (math.nan, math.nan),

@@ -83,10 +83,10 @@ def hazard(ages: dict | None, default: float, bin_decisions: int = 3, min_at_ris
 
 def _followed(intended, decoded, side: str) -> int:
     """Intents of `side` that the decoder followed at some decision while they lasted."""
-    n, start, hit = 0, None, False
+    n, hit = 0, False
     for k, (i, d) in enumerate(zip(intended, decoded)):
         if k == 0 or intended[k - 1] != i:
-            n, start, hit = n + int(hit), k, False
+            n, hit = n + int(hit), False
         hit = hit or (i == side and d == side)
     return n + int(hit)
 

@@ -20,7 +20,7 @@ import time
 from brave_sim.clock import Clock, WallClock
 from brave_sim.errors import BraveError
 from brave_sim.voice.listener import Endpointer, VoiceListener
-from brave_sim.voice.microphone import BLOCK, level_db, open_input, portaudio, rescan, to_voice_rate
+from brave_sim.voice.microphone import level_db, open_input, portaudio, rescan, to_voice_rate
 from brave_sim.voice.recognizer import DEFAULT_BACKEND, CommandRecognizer
 
 log = logging.getLogger("brave_sim.voice")

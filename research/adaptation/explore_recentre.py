@@ -1,6 +1,6 @@
 """Exploration: does input re-centring towards the training data's mean covariance help the
 default bundle on unseen cohort-7 subjects? (offline, trial windows, argmax)"""
-import json, sys, time
+import time
 import numpy as np
 import torch
 torch.set_num_threads(1)

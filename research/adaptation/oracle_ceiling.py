@@ -5,7 +5,7 @@ second half against the intent at the window's end, as the loop scores decisions
 
     nice -n 10 .venv/bin/python -m research.adaptation.oracle_ceiling
 """
-import numpy as np, json, sys
+import numpy as np
 from research.adaptation.offline_session import intent_schedule
 from brave_sim.decode.online import OnlineDecoder
 from brave_sim.eeg.filters import StreamingFilter

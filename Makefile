@@ -7,7 +7,8 @@ PY := $(VENV)/bin/python
 APT_PACKAGES := espeak-ng sox libsox-fmt-all libosmesa6 libegl1 libgl1 \
 	gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libsimavrparts1 make gcc g++ \
 	clang-14 libclang-rt-14-dev \
-	libportaudio2 pulseaudio pulseaudio-utils libasound2-plugins
+	libportaudio2 pulseaudio pulseaudio-utils libasound2-plugins \
+	chromium fonts-dejavu-core
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 export RAY_USAGE_STATS_ENABLED := 0

@@ -10,6 +10,7 @@ import numpy as np
 from brave_sim.decode.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, MEMBER_NAMES
 from brave_sim.errors import BraveError
 from brave_sim.progress import Progress, add_quiet_flag, tasks_of
+from brave_sim.session.observers import notify
 
 MEMBERS_HELP = (f"comma-separated subset of {','.join(BUNDLED_MEMBERS)} (default: "
                 f"{','.join(MEMBER_NAMES)}, stacked; ts = tangent space + LR, run beside the ONNX graph)")
@@ -210,12 +211,14 @@ def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
 
 def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float = 4.0,
                        rest_s: float = 2.0, subject: int = 0, classes=("left", "right", "idle"),
-                       log=print, cohort_seed: int | None = None, progress=None):
+                       log=print, cohort_seed: int | None = None, progress=None,
+                       observers=()):
     """Run a cue-based session on the source `spec`; return it as an annotated MNE Raw (volts).
 
     An intent-driven source (synthetic) is told each cue and runs on simulated time; any other
     source (LSL, BrainFlow, replay) runs on wall time while the cues are printed for the user.
-    `progress` (brave_sim.progress, None: silent) counts the cues.
+    `progress` (brave_sim.progress, None: silent) counts the cues. `observers`
+    (brave_sim.session.observers.CalibrationObserver) see the schedule, every chunk and cue.
     """
     import mne
 
@@ -242,27 +245,34 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
         driven = isinstance(source, IntentDriven)
         chunks, stamps, cue_times = [], [], []
         t_start = clock.now()
+        notify(observers, "on_start", ch_names=list(source.info.ch_names), sfreq=sfreq,
+               trials=list(trials), trial_s=trial_s, rest_s=rest_s, t_start=t_start)
         task = tasks_of(progress).task(len(trials), f"recording: cue 1/{len(trials)}")
         for onset, label in trials + [(trials[-1][0] + trial_s + rest_s, None)]:
-            _run_until(clock, source, t_start + onset, chunks, stamps, simulated)
+            _run_until(clock, source, t_start + onset, chunks, stamps, simulated, observers)
             if label is None:
                 break
             if cue_times:
                 task.advance(description=f"recording: cue {len(cue_times) + 1}/{len(trials)} ({label})")
             cue_times.append((clock.now(), label))
+            notify(observers, "on_cue", clock.now(), label, trial_s)
             if driven:
                 source.set_intent(label)
             if not simulated:
                 log(f"cue: imagine {label}")
-            _run_until(clock, source, t_start + onset + trial_s, chunks, stamps, simulated)
+            _run_until(clock, source, t_start + onset + trial_s, chunks, stamps, simulated, observers)
             if driven:
                 source.set_intent("idle")
+            notify(observers, "on_rest", clock.now())
             if not simulated:
                 log("cue: rest")
         task.advance(description="recording")
         task.close()
     finally:
-        source.close()
+        try:
+            notify(observers, "on_end", clock.now())
+        finally:
+            source.close()
     if not chunks:
         raise BraveError(f"the source {spec} delivered no samples.")
     data = np.concatenate(chunks, axis=1)
@@ -275,14 +285,17 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
     return raw
 
 
-def _run_until(clock, source, t_end, chunks, stamps, simulated, tick=0.04):
+def _run_until(clock, source, t_end, chunks, stamps, simulated, observers=(), tick=0.04):
     while clock.now() < t_end - 1e-9:
         clock.advance(min(tick, t_end - clock.now())) if simulated else clock.sleep_until(
             min(clock.now() + tick, t_end))
         chunk = source.read()
         if chunk.n_samples:
-            chunks.append(np.asarray(chunk.data, dtype=np.float64))
-            stamps.append(np.asarray(chunk.timestamps, dtype=np.float64))
+            data = np.asarray(chunk.data, dtype=np.float64)
+            ts = np.asarray(chunk.timestamps, dtype=np.float64)
+            chunks.append(data)
+            stamps.append(ts)
+            notify(observers, "on_chunk", data, ts)
 
 
 TRAIN_EXAMPLE = """\

@@ -165,3 +165,14 @@ def test_travel_shares_are_the_ledgers_and_add_up():
     shares = travel_shares(summary)
     assert shares == pytest.approx({"decoder": 0.25, "voice": 0.125, "pose": 0.625})
     assert travel_shares({"travel_rad": {}}) == {"decoder": None, "voice": None, "pose": None}
+
+
+def test_a_folder_that_is_no_session_or_a_report_that_cannot_be_written_is_one_sentence(tmp_path, capsys):
+    assert main(["session-report", str(tmp_path / "nowhere")]) == 2
+    assert "no session" in capsys.readouterr().err
+    s = SessionFolder.create("ro", source="synthetic", ch_names=CYTON_DAISY_CHANNELS,
+                             sfreq=CYTON_DAISY_SFREQ, root=tmp_path)
+    (s.path / "report.html").mkdir()  # a folder where the page should go
+    assert main(["session-report", str(s.path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("brave: could not write the report") and "Traceback" not in err

@@ -212,13 +212,14 @@ def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
 def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float = 4.0,
                        rest_s: float = 2.0, subject: int = 0, classes=("left", "right", "idle"),
                        log=print, cohort_seed: int | None = None, progress=None,
-                       observers=()):
+                       observers=(), stall_s: float = 3.0):
     """Run a cue-based session on the source `spec`; return it as an annotated MNE Raw (volts).
 
     An intent-driven source (synthetic) is told each cue and runs on simulated time; any other
     source (LSL, BrainFlow, replay) runs on wall time while the cues are printed for the user.
     `progress` (brave_sim.progress, None: silent) counts the cues. `observers`
     (brave_sim.session.observers.CalibrationObserver) see the schedule, every chunk and cue.
+    A source that sends nothing for `stall_s` seconds of its clock stops it (BraveError).
     """
     import mne
 
@@ -245,11 +246,12 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
         driven = isinstance(source, IntentDriven)
         chunks, stamps, cue_times = [], [], []
         t_start = clock.now()
+        stall = _Stall(t_start, stall_s)
         notify(observers, "on_start", ch_names=list(source.info.ch_names), sfreq=sfreq,
                trials=list(trials), trial_s=trial_s, rest_s=rest_s, t_start=t_start)
         task = tasks_of(progress).task(len(trials), f"recording: cue 1/{len(trials)}")
         for onset, label in trials + [(trials[-1][0] + trial_s + rest_s, None)]:
-            _run_until(clock, source, t_start + onset, chunks, stamps, simulated, observers)
+            _run_until(clock, source, t_start + onset, chunks, stamps, simulated, observers, stall)
             if label is None:
                 break
             if cue_times:
@@ -260,7 +262,8 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
                 source.set_intent(label)
             if not simulated:
                 log(f"cue: imagine {label}")
-            _run_until(clock, source, t_start + onset + trial_s, chunks, stamps, simulated, observers)
+            _run_until(clock, source, t_start + onset + trial_s, chunks, stamps, simulated, observers,
+                       stall)
             if driven:
                 source.set_intent("idle")
             notify(observers, "on_rest", clock.now())
@@ -268,6 +271,12 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
                 log("cue: rest")
         task.advance(description="recording")
         task.close()
+    except _Stalled as exc:
+        at = (f"at cue {len(cue_times)} of {len(trials)}" if cue_times
+              else f"before the first of {len(trials)} cues")
+        kept = [str(o.kept) for o in observers or () if getattr(o, "kept", None)]
+        raise BraveError(f"the source {spec} stopped sending for {exc.args[0]:.1f} s {at}"
+                         + (f"; what was recorded is in {', '.join(kept)}." if kept else ".")) from None
     finally:
         try:
             notify(observers, "on_end", clock.now())
@@ -285,11 +294,30 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
     return raw
 
 
-def _run_until(clock, source, t_end, chunks, stamps, simulated, observers=(), tick=0.04):
+class _Stalled(Exception):
+    """The source sent nothing for args[0] seconds."""
+
+
+class _Stall:
+    """When the last sample came, to stop a recording whose source went quiet."""
+
+    def __init__(self, t: float, limit_s: float):
+        self.last, self.limit_s = t, limit_s
+
+    def check(self, t: float, n_samples: int) -> None:
+        if n_samples:
+            self.last = t
+        elif t - self.last >= self.limit_s:
+            raise _Stalled(t - self.last)
+
+
+def _run_until(clock, source, t_end, chunks, stamps, simulated, observers=(), stall=None, tick=0.04):
     while clock.now() < t_end - 1e-9:
         clock.advance(min(tick, t_end - clock.now())) if simulated else clock.sleep_until(
             min(clock.now() + tick, t_end))
         chunk = source.read()
+        if stall is not None:
+            stall.check(clock.now(), chunk.n_samples)
         if chunk.n_samples:
             data = np.asarray(chunk.data, dtype=np.float64)
             ts = np.asarray(chunk.timestamps, dtype=np.float64)

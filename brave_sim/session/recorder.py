@@ -76,6 +76,9 @@ class StreamRecorder:
         ts = np.asarray(timestamps, dtype=np.float64)
         if not ts.size or self._failed or not self._fds:
             return
+        if data.shape != (self._n_channels, ts.size):
+            raise BraveError(f"a chunk of shape {data.shape} does not fit a recording of "
+                             f"{self._n_channels} channels ({ts.size} timestamps).")
         frames = np.column_stack([ts, data.T]).astype("<f8", copy=False)
         self._guard(self._append, SAMPLES_FILE, frames.tobytes())
 
@@ -83,10 +86,10 @@ class StreamRecorder:
         self._marker(t, "cue", label, duration_s)
 
     def on_rest(self, t) -> None:
-        self._marker(t, "rest", "", "")
+        self._marker(t, "rest")
 
     def on_end(self, t) -> None:
-        self._marker(t, "end", "", "")
+        self._marker(t, "end")
         self.close()
 
     def close(self) -> None:
@@ -123,11 +126,11 @@ class StreamRecorder:
         _fsync_dir(self.kept)
         _fsync_dir(self.folder)
 
-    def _marker(self, t, kind: str, label, duration) -> None:
+    def _marker(self, t, kind: str, label="", duration=None) -> None:
         if self._failed or not self._fds:
             return
         label = " ".join(str(label).split())  # no tab or newline inside a field
-        fields = (repr(float(t)), kind, label, repr(float(duration)) if duration != "" else "")
+        fields = (repr(float(t)), kind, label, "" if duration is None else repr(float(duration)))
         self._guard(self._append, MARKERS_FILE, ("\t".join(fields) + "\n").encode())
 
     def _append(self, name: str, payload: bytes) -> None:
@@ -159,8 +162,7 @@ class StreamRecorder:
             what = ("the disk is full" if exc.errno in _FULL
                     else f"the recording could not be written ({exc.strerror or exc})")
             raise BraveError(f"{what}: writing {where} failed; what was written before is kept "
-                             f"in {self.kept} (read it with brave_sim.session.recorder.read_stream)."
-                             ) from None
+                             f"in {self.kept}.") from None
 
 
 # -- reading -----------------------------------------------------------------------------

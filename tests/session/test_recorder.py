@@ -140,7 +140,8 @@ def test_a_source_that_stops_is_one_sentence_and_the_recording_stays(tmp_path):
                     verbose="error").save(file, verbose="error")
     with pytest.raises(BraveError, match=r"stopped sending for 1\.\d s at cue 1 of 6; what was "
                                          r"recorded is in .*stream"):
-        record_calibration(f"replay:{file}", 2, trial_s=1.0, rest_s=0.5, stall_s=1.0,
+        # a long rest after cue 1: a late tick on a loaded machine still stalls before cue 2
+        record_calibration(f"replay:{file}", 2, trial_s=1.0, rest_s=2.0, stall_s=1.0,
                            observers=[StreamRecorder(tmp_path / "rec")], **QUIET)
     kept = read_stream(tmp_path / "rec")
     assert kept.n_times == n  # every sample the source sent, as sent (float32 µV)

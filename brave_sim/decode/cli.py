@@ -219,7 +219,8 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
     source (LSL, BrainFlow, replay) runs on wall time while the cues are printed for the user.
     `progress` (brave_sim.progress, None: silent) counts the cues. `observers`
     (brave_sim.session.observers.CalibrationObserver) see the schedule, every chunk and cue.
-    A source that sends nothing for `stall_s` seconds of its clock stops it (BraveError).
+    A source that sends nothing for `stall_s` seconds of its clock stops it (BraveError, naming
+    where observers with a `kept` path keep the recording).
     """
     import mne
 

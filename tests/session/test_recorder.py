@@ -172,8 +172,10 @@ print("finished", flush=True)
 def test_a_kill_9_mid_calibration_keeps_all_but_the_last_second(tmp_path):
     pytest.importorskip("brainflow")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(tmp_path)], stdout=subprocess.PIPE,
-                             stderr=subprocess.DEVNULL, text=True, env=env, cwd=REPO)
+    err = tmp_path / "child.err"
+    with open(err, "w") as errors:
+        child = subprocess.Popen([sys.executable, "-c", CHILD, str(tmp_path / "rec")],
+                                 stdout=subprocess.PIPE, stderr=errors, text=True, env=env, cwd=REPO)
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(child.stdout), daemon=True)
     reader.start()
@@ -188,7 +190,7 @@ def test_a_kill_9_mid_calibration_keeps_all_but_the_last_second(tmp_path):
     try:
         # kill once the recorder has had 1.5 s of samples after the first cue (at 2 s)
         while past_first_cue() < 1.5:
-            assert child.poll() is None, f"the recording ended before the kill: {lines[-3:]}"
+            assert child.poll() is None, f"the recording ended before the kill: {err.read_text()}"
             assert time.monotonic() < deadline, "the recording never got going"
             time.sleep(0.05)
         child.send_signal(signal.SIGKILL)
@@ -203,12 +205,12 @@ def test_a_kill_9_mid_calibration_keeps_all_but_the_last_second(tmp_path):
     chunks = [line.split() for line in lines if line.startswith("chunk")]
     n_given, last_ts = int(chunks[-1][1]), float(chunks[-1][3])
     biggest = max(int(c[2]) for c in chunks)
-    kept = read_stream(tmp_path)
+    kept = read_stream(tmp_path / "rec")
     sfreq = kept.info["sfreq"]
     print(f"kill -9: {n_given} samples given to the recorder, {kept.n_times} on disk")
     # every second but the last: at most 1 s of samples (and the chunk then in hand) missing
     assert kept.n_times >= n_given - (sfreq * 1.0 + biggest), f"{kept.n_times} of {n_given} kept"
-    ts, _ = read_frames(tmp_path)
+    ts, _ = read_frames(tmp_path / "rec")
     assert np.all(np.diff(ts) > 0), ts  # whole frames, in order, nothing torn or doubled
     if kept.n_times >= n_given:
         assert ts[n_given - 1] == last_ts, (ts[n_given - 3:n_given + 1], last_ts)  # the very samples

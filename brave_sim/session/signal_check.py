@@ -311,19 +311,34 @@ class _Rerun:
         self.rr, self.ch_names = rr, tuple(ch_names)
         self.rec = rr.RecordingStream("brave_sim", recording_id=f"signal-check-{time.time_ns()}")
         self.rec.save(str(path))
+        self._data: list[np.ndarray] = []
+        self._t: list[np.ndarray] = []
 
     def _time(self, seconds):
         nanos = np.round(np.asarray(seconds, float) * 1e9).astype(np.int64)
         return self.rr.TimeColumn(TIMELINE, duration=nanos.astype("timedelta64[ns]"))
 
-    def traces(self, data, t) -> None:
-        index = [self._time(t)]
+    def traces(self, data, t, flush_s: float = 1.0) -> None:
+        """Buffer a chunk; send the buffer (one call per channel) once it spans `flush_s`."""
+        self._data.append(np.asarray(data, float))
+        self._t.append(np.asarray(t, float))
+        if self._t[-1].size and self._t[-1][-1] - self._t[0][0] >= flush_s:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self._t:
+            return
+        index = [self._time(np.concatenate(self._t))]
+        data = np.concatenate(self._data, axis=1)
         for i, name in enumerate(self.ch_names):
             self.rec.send_columns(f"eeg/{name}", indexes=index,
-                                  columns=self.rr.Scalars.columns(scalars=np.asarray(data[i], float)))
+                                  columns=self.rr.Scalars.columns(scalars=data[i]))
+        self._data.clear()
+        self._t.clear()
 
     def metrics(self, result: dict, seconds: float) -> None:
         rr = self.rr
+        self.flush()
         rr.set_time(TIMELINE, duration=float(seconds), recording=self.rec)
         for c in result["channels"]:
             for key in ("line_db", "drift_uv_s", "rms_uv", "impedance_kohm"):
@@ -335,6 +350,7 @@ class _Rerun:
 
     def close(self) -> None:
         try:
+            self.flush()
             self.rec.flush()
         finally:
             self.rec.disconnect()

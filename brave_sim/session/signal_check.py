@@ -24,6 +24,7 @@ from scipy import signal
 
 from brave_sim.eeg.quality import RAIL_UV, describe
 from brave_sim.errors import BraveError
+from brave_sim.record import TIMELINE
 
 #: The EEG band the line noise and the amplitude are measured against (Hz).
 EEG_BAND = (1.0, 40.0)
@@ -35,7 +36,6 @@ STREAM_FAULTS = ("channels", "rate", "stalled", "source_error", "montage", "nonf
 #: The least share of the expected samples a check must see.
 MIN_SAMPLE_SHARE = 0.9
 MIN_SECONDS = 2.0
-TIMELINE = "time"
 
 
 @dataclass(frozen=True)
@@ -205,17 +205,20 @@ def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    rec = _Rerun(out / "check.rrd", ch_names) if (rerun and out is not None) else None
+    rec = _recorder(out / "check.rrd", ch_names) if (rerun and out is not None) else None
     reading = _Reading(ch_names)
     log(f"signal check: {seconds:g} s of {source_spec} ({len(ch_names)} channels, {sfreq:g} Hz)")
     try:
-        t0 = clock.now()
+        t0 = last_flush = clock.now()
         while clock.now() - t0 < seconds:
             t = clock.now()
             chunk = src.read()
             reading.add(chunk)
             if rec is not None and chunk.data.size:
-                rec.traces(chunk.data, np.asarray(chunk.timestamps) - t0)
+                rec.eeg("raw", chunk.data, np.asarray(chunk.timestamps) - t0)
+                if t - last_flush >= 1.0:  # the traces go out once a second
+                    rec.flush()
+                    last_flush = t
             clock.sleep_until(t + period_s)
         reading.add(src.read())
         board = _impedance_board(src) if impedance else None
@@ -237,7 +240,7 @@ def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log
         (out / "check.json").write_text(json.dumps(result, indent=1, default=_plain))
         (out / "table.txt").write_text(table + "\n")
     if rec is not None:
-        rec.metrics(result, seconds)
+        _record_verdicts(rec, result, seconds)
         rec.close()
     return result
 
@@ -302,55 +305,22 @@ def _plain(value):
     return str(value)
 
 
-class _Rerun:
-    """check.rrd: each channel's trace as it arrives, then its metrics and verdict."""
+def _recorder(path: Path, ch_names):
+    """The run's rerun recorder (brave_sim.record), on the check's clock."""
+    from brave_sim.record import RerunRecorder
 
-    def __init__(self, path: Path, ch_names):
-        import rerun as rr
+    return RerunRecorder(path, tuple(ch_names), name=f"signal-check-{time.time_ns()}")
 
-        self.rr, self.ch_names = rr, tuple(ch_names)
-        self.rec = rr.RecordingStream("brave_sim", recording_id=f"signal-check-{time.time_ns()}")
-        self.rec.save(str(path))
-        self._data: list[np.ndarray] = []
-        self._t: list[np.ndarray] = []
 
-    def _time(self, seconds):
-        nanos = np.round(np.asarray(seconds, float) * 1e9).astype(np.int64)
-        return self.rr.TimeColumn(TIMELINE, duration=nanos.astype("timedelta64[ns]"))
-
-    def traces(self, data, t, flush_s: float = 1.0) -> None:
-        """Buffer a chunk; send the buffer (one call per channel) once it spans `flush_s`."""
-        self._data.append(np.asarray(data, float))
-        self._t.append(np.asarray(t, float))
-        if self._t[-1].size and self._t[-1][-1] - self._t[0][0] >= flush_s:
-            self.flush()
-
-    def flush(self) -> None:
-        if not self._t:
-            return
-        index = [self._time(np.concatenate(self._t))]
-        data = np.concatenate(self._data, axis=1)
-        for i, name in enumerate(self.ch_names):
-            self.rec.send_columns(f"eeg/{name}", indexes=index,
-                                  columns=self.rr.Scalars.columns(scalars=data[i]))
-        self._data.clear()
-        self._t.clear()
-
-    def metrics(self, result: dict, seconds: float) -> None:
-        rr = self.rr
-        self.flush()
-        rr.set_time(TIMELINE, duration=float(seconds), recording=self.rec)
-        for c in result["channels"]:
-            for key in ("line_db", "drift_uv_s", "rms_uv", "impedance_kohm"):
-                if c[key] is not None and np.isfinite(c[key]):
-                    self.rec.log(f"metrics/{c['name']}/{key}", rr.Scalars(float(c[key])))
-            self.rec.log(f"verdict/{c['name']}", rr.TextLog(c["reason"],
-                                                             level="ERROR" if c["verdict"] == "bad" else "INFO"))
-        self.rec.log("verdict/summary", rr.TextDocument(render_table(result)))
-
-    def close(self) -> None:
-        try:
-            self.flush()
-            self.rec.flush()
-        finally:
-            self.rec.disconnect()
+def _record_verdicts(rec, result: dict, seconds: float) -> None:
+    """Each channel's metrics (metrics/<ch>/<key>) and verdict (verdict/<ch>), and the table."""
+    rr = rec.rr
+    rec.flush()
+    rec.rec.set_time(TIMELINE, duration=float(seconds))
+    for c in result["channels"]:
+        for key in ("line_db", "drift_uv_s", "rms_uv", "impedance_kohm"):
+            if c[key] is not None and np.isfinite(c[key]):
+                rec.rec.log(f"metrics/{c['name']}/{key}", rr.Scalars(float(c[key])))
+        rec.rec.log(f"verdict/{c['name']}",
+                    rr.TextLog(c["reason"], level="ERROR" if c["verdict"] == "bad" else "INFO"))
+    rec.rec.log("verdict/summary", rr.TextDocument(render_table(result)))

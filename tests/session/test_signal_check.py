@@ -130,7 +130,7 @@ def test_injected_faults_give_no_go_naming_exactly_those_channels(eegmmidb_raw, 
         if c["name"] in FAULTS:
             assert words[FAULTS[c["name"]]] in c["reason"] and c["name"] in result["reason"]
     entities = {e.lstrip("/") for e in recorded_entities(out / "check.rrd")}
-    assert {"eeg/C3", "metrics/F8/line_db", "verdict/P4", "verdict/summary"} <= entities
+    assert {"eeg/raw/C3", "metrics/F8/line_db", "verdict/P4", "verdict/summary"} <= entities
 
 
 def test_the_clean_real_recording_gives_go(eegmmidb_raw, tmp_path):

@@ -181,14 +181,15 @@ def _impedance_board(src):
 def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log=print,
                      rerun: bool = False, *, clock=None, source_kw: dict | None = None,
                      impedance: bool = True, thresholds: Thresholds | None = None,
-                     period_s: float = 0.04) -> dict:
+                     impedance_s: tuple[float, float] = (1.5, 2.0), period_s: float = 0.04) -> dict:
     """Check the source's electrodes for `seconds`; the result (also out_dir/check.json):
 
     "go" (bool), "reason" (one sentence), "channels" (per channel: name, verdict "ok"/"bad",
     reason, faults, railed, flat, railed_share, flat_share, line_db, line_hz, drift_uv_s,
     rms_uv, impedance_kohm (None where not measured) and impedance_note), "stream_faults",
     "impedance" (how it went), "thresholds" and "sources". `clock`: the clock to read on
-    (default wall time); `source_kw`: options for `make_source` (serial_port, file, gain).
+    (default wall time); `source_kw`: options for `make_source` (serial_port, file, gain);
+    `impedance_s`: (settle, measure) seconds per channel of the lead-off check.
     """
     from brave_sim.clock import WallClock
     from brave_sim.eeg.sources import make_source
@@ -198,6 +199,8 @@ def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log
     th = thresholds or Thresholds()
     clock = clock or WallClock()
     kw = dict(source_kw or {})
+    if source_spec.strip().lower().startswith("brainflow"):
+        kw.setdefault("ch_names", None)  # a board's rows are its electrodes: check those
     gain = int(kw.get("gain") or 8)
     src = make_source(source_spec, clock, **kw)
     ch_names, sfreq = tuple(src.info.ch_names), float(src.info.sfreq)
@@ -222,15 +225,20 @@ def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log
             clock.sleep_until(t + period_s)
         reading.add(src.read())
         board = _impedance_board(src) if impedance else None
-        if board is not None:
+        z_kohm = [None] * len(ch_names)
+        if not impedance:
+            z_note = "not measured (--no-impedance)"
+        elif board is None:
+            z_note = "not supported by this board"
+        elif not reading.blocks or {"channels", "stalled", "source_error"} & set(reading.stream_faults):
+            z_note = "not measured: the stream is unfit"
+        else:
             from brave_sim.session.impedance import measure_impedances
 
             log(f"lead-off impedance, one channel at a time ({len(ch_names)} channels)")
-            ohms = measure_impedances(board, src.read, clock, len(ch_names), sfreq, gain=gain, log=log)
+            ohms = measure_impedances(board, src.read, clock, len(ch_names), sfreq, gain=gain, log=log,
+                                      settle_s=impedance_s[0], measure_s=impedance_s[1])
             z_kohm, z_note = [None if not np.isfinite(z) else z / 1e3 for z in ohms], "measured"
-        else:
-            z_kohm = [None] * len(ch_names)
-            z_note = "not measured (--no-impedance)" if not impedance else "not supported by this board"
     finally:
         src.close()
     result = _result(source_spec, seconds, ch_names, sfreq, reading, z_kohm, z_note, th)

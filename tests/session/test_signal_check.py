@@ -161,3 +161,28 @@ def test_cli_exit_codes(eegmmidb_raw, tmp_path, capsys):
     assert main(["signal-check", "--source", "synthetic", "--seconds", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and "Traceback" not in err
+
+
+# ------------------------------------------------------------------ through BrainFlow's Cyton driver
+@pytest.mark.slow  # BrainFlow waits 1 s on each of the Cyton's 8 gain commands before streaming
+def test_cyton_impedance_through_brainflow(tmp_path):
+    # BrainFlow's real Cyton driver on a pseudo-terminal whose far end is a model of the board:
+    # the commands go through config_board while streaming, BrainFlow's gain tracker scales the
+    # x1 samples, the source decimates 250 -> 125 Hz, and the GUI's formula gives the impedance.
+    from tests.session.cyton_model import CytonModel
+
+    ohms = [5e3, 2e6, 300e3, 20e3, 10e3, 60e3, 1e3, 100e3]
+    board = CytonModel(ohms)
+    try:
+        result = run_signal_check("brainflow:cyton", 2.0, tmp_path, log=lambda s: None,
+                                  source_kw={"serial_port": board.port, "gain": 8},
+                                  impedance_s=(0.3, 1.2))
+    finally:
+        board.close()
+    measured = [c["impedance_kohm"] * 1e3 for c in result["channels"]]
+    assert measured == pytest.approx(ohms, rel=0.1, abs=3e3)
+    bad = {c["name"]: c["faults"] for c in result["channels"] if c["verdict"] == "bad"}
+    assert not result["go"] and bad == {"Fp2": ["impedance"]} and result["impedance"] == "measured"
+    expected = [cmd for ch in range(8) for part in impedance_commands(ch, 8) for cmd in part]
+    sent = [c for c in board.commands if c[0] in "xz"]
+    assert sent[-len(expected):] == expected and not board.drive

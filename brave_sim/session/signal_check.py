@@ -46,6 +46,7 @@ class Thresholds:
     flat_s: float = 1.0               # no change for this long: flat
     line_db: float = 0.0              # 50/60 Hz power over the 1-40 Hz power, above: bad
     drift_uv_s: float = 25.0          # |linear trend| above: drifting
+    drift_min_s: float = 10.0         # a check shorter than this does not judge drift
     rms_min_uv: float = 1.0           # 1-40 Hz RMS below: no EEG
     rms_max_uv: float = 100.0         # 1-40 Hz RMS above: artefact, not EEG
     impedance_kohm: float = 750.0     # lead-off impedance above: poor contact
@@ -62,6 +63,9 @@ SOURCES = {
                "(LineNoiseCriterion, 4 SD), which cannot see noise on every channel.",
     "drift_uv_s": "Project rule: 25 µV/s moves the baseline by 100 µV, several times the EEG's RMS, "
                   "within one 4-s trial; on the DC-coupled Cyton such a trend heads for the rail.",
+    "drift_min_s": "A trend needs a long window: over 4 s, eye movements read as 26-38 µV/s on "
+                   "Fp1, Fp2, F7, F3 of the clean EEGMMIDB S001R04 (the first wall-clock run); "
+                   "10 s is the check's default length.",
     "rms_min_uv": "Scalp EEG is 10-100 µV (Teplan 2002, Measurement Science Review 2(2)); under "
                   "1 µV RMS in 1-40 Hz an electrode is bridged to the reference or shorted.",
     "rms_max_uv": "Same source: no scalp EEG reaches 100 µV RMS over seconds; that is movement, "
@@ -95,8 +99,8 @@ def channel_metrics(x_uv: np.ndarray, sfreq: float) -> dict[str, np.ndarray]:
     return {"rms_uv": np.sqrt(band), "drift_uv_s": drift, "line_db": line_db, "line_hz": line_hz}
 
 
-def judge_channel(name: str, m: dict, th: Thresholds) -> dict:
-    """One channel's verdict from its metrics: faults, and one sentence naming them."""
+def judge_channel(name: str, m: dict, th: Thresholds, seconds: float = float("inf")) -> dict:
+    """One channel's verdict from its metrics over `seconds`: faults, and one sentence naming them."""
     faults, why = [], []
     if m["railed_share"] > 0:
         faults.append("railed")
@@ -111,7 +115,7 @@ def judge_channel(name: str, m: dict, th: Thresholds) -> dict:
             faults.append("line_noise")
             why.append(f"{m['line_hz']:g} Hz line noise {m['line_db']:+.1f} dB against the "
                        f"1-40 Hz EEG (limit {th.line_db:+g} dB)")
-        if abs(m["drift_uv_s"]) > th.drift_uv_s:
+        if seconds >= th.drift_min_s and abs(m["drift_uv_s"]) > th.drift_uv_s:
             faults.append("drift")
             why.append(f"drifts {m['drift_uv_s']:+.0f} µV/s (limit ±{th.drift_uv_s:g} µV/s)")
         if m["rms_uv"] < th.rms_min_uv:
@@ -161,6 +165,10 @@ class _Reading:
         self.times.append(np.asarray(chunk.timestamps, float))
 
     @property
+    def n(self) -> int:
+        return int(sum(b.shape[1] for b in self.blocks))
+
+    @property
     def data(self) -> np.ndarray:
         if not self.blocks:
             return np.zeros((len(self.ch_names), 0))
@@ -181,15 +189,17 @@ def _impedance_board(src):
 def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log=print,
                      rerun: bool = False, *, clock=None, source_kw: dict | None = None,
                      impedance: bool = True, thresholds: Thresholds | None = None,
-                     impedance_s: tuple[float, float] = (1.5, 2.0), period_s: float = 0.04) -> dict:
+                     impedance_s: tuple[float, float] = (1.5, 2.0), live: bool = False,
+                     period_s: float = 0.04) -> dict:
     """Check the source's electrodes for `seconds`; the result (also out_dir/check.json):
 
     "go" (bool), "reason" (one sentence), "channels" (per channel: name, verdict "ok"/"bad",
     reason, faults, railed, flat, railed_share, flat_share, line_db, line_hz, drift_uv_s,
     rms_uv, impedance_kohm (None where not measured) and impedance_note), "stream_faults",
     "impedance" (how it went), "thresholds" and "sources". `clock`: the clock to read on
-    (default wall time); `source_kw`: options for `make_source` (serial_port, file, gain);
-    `impedance_s`: (settle, measure) seconds per channel of the lead-off check.
+    (default wall time); `source_kw`: options for `make_source` (serial_port, file, gain,
+    ch_names); `impedance_s`: (settle, measure) seconds per channel of the lead-off check;
+    `live`: redraw the table on the terminal every second while reading.
     """
     from brave_sim.clock import WallClock
     from brave_sim.eeg.sources import make_source
@@ -212,36 +222,15 @@ def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log
     reading = _Reading(ch_names)
     log(f"signal check: {seconds:g} s of {source_spec} ({len(ch_names)} channels, {sfreq:g} Hz)")
     try:
-        t0 = last_flush = clock.now()
-        while clock.now() - t0 < seconds:
-            t = clock.now()
-            chunk = src.read()
-            reading.add(chunk)
-            if rec is not None and chunk.data.size:
-                rec.eeg("raw", chunk.data, np.asarray(chunk.timestamps) - t0)
-                if t - last_flush >= 1.0:  # the traces go out once a second
-                    rec.flush()
-                    last_flush = t
-            clock.sleep_until(t + period_s)
-        reading.add(src.read())
-        board = _impedance_board(src) if impedance else None
-        z_kohm = [None] * len(ch_names)
-        if not impedance:
-            z_note = "not measured (--no-impedance)"
-        elif board is None:
-            z_note = "not supported by this board"
-        elif not reading.blocks or {"channels", "stalled", "source_error"} & set(reading.stream_faults):
-            z_note = "not measured: the stream is unfit"
-        else:
-            from brave_sim.session.impedance import measure_impedances
-
-            log(f"lead-off impedance, one channel at a time ({len(ch_names)} channels)")
-            ohms = measure_impedances(board, src.read, clock, len(ch_names), sfreq, gain=gain, log=log,
-                                      settle_s=impedance_s[0], measure_s=impedance_s[1])
-            z_kohm, z_note = [None if not np.isfinite(z) else z / 1e3 for z in ohms], "measured"
+        view = None
+        if live:  # the table so far, judged on what has arrived
+            def view(r):
+                return _result(source_spec, r.n / sfreq, sfreq, r, None, "measured after the signal", th)
+        _read(src, clock, seconds, period_s, reading, rec, view)
+        z_kohm, z_note = _impedances(src, reading, impedance, clock, gain, impedance_s, log)
     finally:
         src.close()
-    result = _result(source_spec, seconds, ch_names, sfreq, reading, z_kohm, z_note, th)
+    result = _result(source_spec, seconds, sfreq, reading, z_kohm, z_note, th)
     table = render_table(result)
     log(table)
     if out is not None:
@@ -253,7 +242,58 @@ def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log
     return result
 
 
-def _result(spec, seconds, ch_names, sfreq, reading, z_kohm, z_note, th) -> dict:
+def _read(src, clock, seconds, period_s, reading, rec, view=None) -> None:
+    """Read `seconds` of the source into `reading` (and the rerun traces, sent once a second);
+    `view(reading) -> result`: a live table redrawn every second."""
+    live = None
+    if view is not None:
+        from rich.live import Live
+
+        live = Live(auto_refresh=False, transient=True)
+        live.start()
+    try:
+        t0 = last = clock.now()
+        while clock.now() - t0 < seconds:
+            t = clock.now()
+            chunk = src.read()
+            reading.add(chunk)
+            if rec is not None and chunk.data.size:
+                rec.eeg("raw", chunk.data, np.asarray(chunk.timestamps) - t0)
+            if t - last >= 1.0:
+                last = t
+                if rec is not None:
+                    rec.flush()
+                if live is not None and reading.n >= src.info.sfreq:
+                    live.update(_table(view(reading)), refresh=True)
+            clock.sleep_until(t + period_s)
+        reading.add(src.read())
+    finally:
+        if live is not None:
+            live.stop()
+
+
+def _impedances(src, reading, wanted: bool, clock, gain: int, impedance_s, log):
+    """Per channel kΩ (None where not measured), and how it went, in a few words."""
+    n_ch = len(reading.ch_names)
+    board = _impedance_board(src) if wanted else None
+    if not wanted:
+        return [None] * n_ch, "not measured (--no-impedance)"
+    if board is None:
+        return [None] * n_ch, "not supported by this board"
+    if not reading.n or {"channels", "stalled", "source_error"} & set(reading.stream_faults):
+        return [None] * n_ch, "not measured: the stream is unfit"
+    from brave_sim.session.impedance import measure_impedances
+
+    log(f"lead-off impedance, one channel at a time ({n_ch} channels)")
+    ohms = measure_impedances(board, src.read, clock, n_ch, float(src.info.sfreq), gain=gain, log=log,
+                              settle_s=impedance_s[0], measure_s=impedance_s[1])
+    return [z / 1e3 if np.isfinite(z) else None for z in ohms], "measured"
+
+
+def _result(spec, seconds, sfreq, reading, z_kohm, z_note, th) -> dict:
+    """The verdicts from what was read (z_kohm None: no impedances)."""
+    ch_names = reading.ch_names
+    z_kohm = z_kohm or [None] * len(ch_names)
     x = reading.data
     n = x.shape[1]
     stream = [describe(k, v) for k, v in reading.stream_faults.items()]
@@ -267,7 +307,7 @@ def _result(spec, seconds, ch_names, sfreq, reading, z_kohm, z_note, th) -> dict
                  "line_db": float(met["line_db"][i]), "line_hz": float(met["line_hz"][i]),
                  "drift_uv_s": float(met["drift_uv_s"][i]), "rms_uv": float(met["rms_uv"][i]),
                  "impedance_kohm": z_kohm[i], "impedance_note": z_note}
-            channels.append(judge_channel(name, m, th))
+            channels.append(judge_channel(name, m, th, seconds))
     bad = [c for c in channels if c["verdict"] == "bad"]
     if stream:
         reason = "the stream is unfit: " + "; ".join(stream)
@@ -286,9 +326,8 @@ def _fmt(value, spec: str, none: str = "-") -> str:
     return none if value is None else format(value, spec)
 
 
-def render_table(result: dict) -> str:
-    """The check as a plain-text table (rich's layout) with the GO / NO-GO line under it."""
-    from rich.console import Console
+def _table(result: dict):
+    """The check as a rich Table."""
     from rich.table import Table
 
     table = Table(title=f"signal check: {result['source']} ({result['seconds']:g} s)")
@@ -299,8 +338,15 @@ def render_table(result: dict) -> str:
                       "yes" if c["flat"] else "no", f"{c['line_db']:+.1f} ({c['line_hz']:g})",
                       f"{c['drift_uv_s']:+.1f}", f"{c['rms_uv']:.1f}", _fmt(c["impedance_kohm"], ".1f"),
                       c["reason"].split(": ", 1)[1])
+    return table
+
+
+def render_table(result: dict) -> str:
+    """The check as a plain-text table (rich's layout) with the GO / NO-GO line under it."""
+    from rich.console import Console
+
     buf = io.StringIO()
-    Console(file=buf, width=150, no_color=True, highlight=False).print(table)
+    Console(file=buf, width=150, no_color=True, highlight=False).print(_table(result))
     verdict = "GO" if result["go"] else "NO-GO"
     lines = [buf.getvalue().rstrip(), f"impedance: {result['impedance']}",
              f"{verdict}: {result['reason']}"]

@@ -1,6 +1,7 @@
 """`brave signal-check`: check every electrode before a session; exit 0 on GO, 1 on NO-GO."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from brave_sim.errors import BraveError
@@ -24,7 +25,7 @@ def cmd_signal_check(args) -> int:
         th = Thresholds(impedance_kohm=args.max_impedance_kohm)
     result = run_signal_check(args.source, args.seconds, Path(args.out) if args.out else None,
                               rerun=args.rerun, source_kw=kw, impedance=not args.no_impedance,
-                              thresholds=th)
+                              thresholds=th, live=sys.stdout.isatty())
     if args.out:
         wrote = "check.json, table.txt" + (", check.rrd" if args.rerun else "")
         print(f"wrote {wrote} to {args.out}")

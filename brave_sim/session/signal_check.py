@@ -111,7 +111,7 @@ def judge_channel(name: str, m: dict, th: Thresholds, seconds: float = float("in
         why.append(f"a flat line (no change for {th.flat_s:g} s or more) for "
                    f"{100 * m['flat_share']:.0f} % of the check")
     else:
-        if m["line_db"] > th.line_db:
+        if m["line_db"] is not None and m["line_db"] > th.line_db:
             faults.append("line_noise")
             why.append(f"{m['line_hz']:g} Hz line noise {m['line_db']:+.1f} dB against the "
                        f"1-40 Hz EEG (limit {th.line_db:+g} dB)")
@@ -304,7 +304,7 @@ def _result(spec, seconds, sfreq, reading, z_kohm, z_note, th) -> dict:
         met = channel_metrics(x, sfreq)
         for i, name in enumerate(ch_names):
             m = {"railed_share": float(reading.railed[i] / n), "flat_share": float(reading.flat[i] / n),
-                 "line_db": float(met["line_db"][i]), "line_hz": float(met["line_hz"][i]),
+                 "line_db": _finite(met["line_db"][i]), "line_hz": float(met["line_hz"][i]),
                  "drift_uv_s": float(met["drift_uv_s"][i]), "rms_uv": float(met["rms_uv"][i]),
                  "impedance_kohm": z_kohm[i], "impedance_note": z_note}
             channels.append(judge_channel(name, m, th, seconds))
@@ -322,6 +322,11 @@ def _result(spec, seconds, sfreq, reading, z_kohm, z_note, th) -> dict:
             "at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
 
 
+def _finite(value) -> float | None:
+    """A number for check.json: None where there is none (no mains band below Nyquist)."""
+    return float(value) if np.isfinite(value) else None
+
+
 def _fmt(value, spec: str, none: str = "-") -> str:
     return none if value is None else format(value, spec)
 
@@ -335,7 +340,7 @@ def _table(result: dict):
         table.add_column(col, overflow="fold")
     for c in result["channels"]:
         table.add_row(c["name"], c["verdict"].upper(), "yes" if c["railed"] else "no",
-                      "yes" if c["flat"] else "no", f"{c['line_db']:+.1f} ({c['line_hz']:g})",
+                      "yes" if c["flat"] else "no", _fmt(c["line_db"], "+.1f") + f" ({c['line_hz']:g})",
                       f"{c['drift_uv_s']:+.1f}", f"{c['rms_uv']:.1f}", _fmt(c["impedance_kohm"], ".1f"),
                       c["reason"].split(": ", 1)[1])
     return table

@@ -21,6 +21,7 @@ SUBCOMMAND_MODULES = (
     "brave_sim.backends.cli",     # firmware
     "brave_sim.study.cli",        # sweep
     "brave_sim.session.report_cli",  # session-report
+    "brave_sim.session.signal_check_cli",  # signal-check
 )
 
 

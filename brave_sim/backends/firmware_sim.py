@@ -2,8 +2,9 @@
 
 `FirmwareSim` starts `firmware/build/sim/brave_simavr` (built by `make -C firmware`), learns
 the pty's /dev/pts/N from its first line and, with `trace=True`, reads its event lines (times
-in simulated nanoseconds): servo pulse widths every 20 ms frame, status-LED edges, and the
-arrival of each frame delimiter. The harness writes them to a file that is read only when asked
+in simulated nanoseconds): servo pulse widths every 20 ms frame, each servo's pulse-width
+change (`pulse_changes`, with `wall_zero` to put it on the host's clock), status-LED edges, and
+the arrival of each frame delimiter. The harness writes them to a file that is read only when asked
 (no reader thread in this process competing with a serial round trip for the GIL and the CPU).
 Tests and benchmarks measure the firmware with it; `brave firmware sim` hands its pty to anyone.
 """
@@ -58,6 +59,19 @@ def _build_is_stale(board: str) -> bool:
 
 
 @dataclass(frozen=True)
+class PulseChange:
+    """Servo `servo`'s pulse width changed to `width_us`, as the firmware set its Timer1 compare
+    (exact: the pin's edges jitter by microseconds); `t` (simulated s) is when the pin first
+    differs from the old pulse; `wall` is the host's time.monotonic() when the simulator ran it
+    (the board's own time for it is `wall_zero + t`)."""
+
+    t: float
+    wall: float
+    servo: int
+    width_us: float
+
+
+@dataclass(frozen=True)
 class PulseFrame:
     """One 20 ms servo frame: when it ended (simulated s) and each servo's pulse (us)."""
 
@@ -83,6 +97,8 @@ class FirmwareSim:
         self.port: str | None = None
         self._frames: collections.deque[PulseFrame] = collections.deque(maxlen=history)
         self._led: list[tuple[float, int]] = []
+        self._changes: collections.deque[PulseChange] = collections.deque(maxlen=history)
+        self._wall_zero: float | None = None  # time.monotonic() at simulated time 0
         self._delimiters: collections.deque[float] = collections.deque(maxlen=history)  # host -> AVR
         self._replies: collections.deque[float] = collections.deque(maxlen=history)     # AVR -> host
         # the host's CLOCK_MONOTONIC (time.monotonic()) at those two events, to split a round trip
@@ -192,6 +208,10 @@ class FirmwareSim:
             elif kind == "T":
                 self._replies.append(t)
                 self._reply_walls.append(int(parts[2]) * 1e-9 if len(parts) > 2 else float("nan"))
+            elif kind == "P":
+                self._changes.append(PulseChange(t, int(parts[2]) * 1e-9, int(parts[3]), int(parts[4]) / 1000.0))
+            elif kind == "Z":
+                self._wall_zero = int(parts[2]) * 1e-9
             elif kind == "L":
                 self._led.append((t, int(parts[2])))
             elif kind == "S":
@@ -227,6 +247,20 @@ class FirmwareSim:
         """Simulated times at which the AVR's UART sent a frame delimiter."""
         self._refresh()
         return self._replies
+
+    @property
+    def pulse_changes(self) -> collections.deque:
+        """Every servo pulse-width change (PulseChange) seen so far, the first pulse of each
+        servo included."""
+        self._refresh()
+        return self._changes
+
+    @property
+    def wall_zero(self) -> float | None:
+        """The host's time.monotonic() at simulated time 0: in real time the board's simulated t
+        happens at wall_zero + t (None before the trace says)."""
+        self._refresh()
+        return self._wall_zero
 
     @property
     def led(self) -> list:

@@ -7,10 +7,17 @@ timestamps are moved onto the run's clock. Streams differ in the wild, so channe
 by label and samples scaled by the declared unit (names such as "microvolts" or "V", or a power
 of ten as MNE-based players write it); what had to be assumed is logged and kept in
 `assumptions`.
+
+Instrumentation: `LSLSource.on_pull` (None by default, then nothing is timed) is called as
+`on_pull(time.monotonic(), n_samples)` right after each pull that returned samples: the moment
+they arrived in the program, where a latency measurement starts (benchmarks/
+bench_end_to_end_latency.py). It sees the chunk's size only and changes nothing read.
 """
 from __future__ import annotations
 
 import logging
+import time
+from typing import Callable
 
 import numpy as np
 import pylsl
@@ -110,6 +117,9 @@ def _channel_desc(info: pylsl.StreamInfo) -> tuple[list[str], list[str | None]]:
 class LSLSource:
     """EEG from any LSL stream, found by `name` or by type (EEG or eeg), in µV on the run clock."""
 
+    #: instrumentation hook (module docstring): on_pull(time.monotonic(), n_samples) after a pull
+    on_pull: Callable[[float, int], None] | None = None
+
     def __init__(self, name: str | None = None, clock=None, stream_type: str = "EEG",
                  ch_names=CYTON_DAISY_CHANNELS, timeout: float = 5.0, max_buflen: int = 30):
         self.clock = clock
@@ -166,6 +176,8 @@ class LSLSource:
         samples, stamps = self.inlet.pull_chunk(timeout=0.0, max_samples=4096)
         if not stamps:
             return Chunk(np.zeros((n_ch, 0), np.float32), np.zeros(0), {})
+        if self.on_pull is not None:
+            self.on_pull(time.monotonic(), len(stamps))
         x = np.asarray(samples, dtype=np.float64).T
         if self._pick is not None:
             x = x[self._pick]

@@ -12,7 +12,13 @@
  *   R <t_ns> <wall_ns>            a frame delimiter (0x00) reached the AVR's UART
  *   T <t_ns> <wall_ns>            the AVR's UART sent a frame delimiter (a reply is complete)
  *   S <t_ns> <wall_ns>            once per simulated second: simulated vs wall time since start
- * (R and T: wall_ns is CLOCK_MONOTONIC, the host's own clock, to split a round trip up.)
+ *   Z 0 <wall_ns>                 once, first: the CLOCK_MONOTONIC time at simulated time 0, so
+ *                                 simulated t is wall time t0 + t (how the board keeps time)
+ *   P <t_ns> <wall_ns> <i> <w_ns> servo i's pulse width changed to w_ns, read from the Timer1
+ *                                 compare the firmware set (exact, no pin jitter); t_ns is when
+ *                                 the pin first differs from the old pulse (its rise plus the
+ *                                 shorter of the two widths); the first pulse of each servo too
+ * (R, T and P: wall_ns is CLOCK_MONOTONIC, the host's own clock, to split a round trip up.)
  * Time runs throttled to real time (to within --slice-us, 50 us) unless --fast. --link makes a
  * symlink to the pty (a stable name that a restarted simulator takes over: an unplugged and
  * re-plugged board). --rt-priority runs it SCHED_FIFO (root only). SIGTERM or SIGINT ends it
@@ -70,6 +76,16 @@ static int trace = 0;
 static avr_cycle_count_t rise[N_SERVOS];
 static uint64_t width_ns[N_SERVOS];
 static int servo_index[N_SERVOS];
+/* Pulse-width changes from the timer compare, not the pin: the pin's edges jitter by up to
+ * ~10 us (a compare interrupt that another interrupt delays), one tenth of a degree is 1 us.
+ * BraveServo's compare interrupt raises servo i's pin and then adds its width (plus TRIM_TICKS)
+ * to OCR1A: that increment, in Timer1's 0.5 us ticks, is the width the firmware means. */
+#define OCR1A_LOW 0x88           /* OCR1AL's data address on both boards */
+#define OCR1A_HIGH 0x89
+#define BRAVE_TRIM_TICKS 3       /* BraveServo.cpp's TRIM_TICKS */
+static int rose_last = -1;       /* the servo whose pin just rose: the next OCR1A write times it */
+static uint16_t ocr1a_last;      /* OCR1A as last written */
+static uint64_t compare_ns[N_SERVOS]; /* the width each servo's compare was last set to (0: none) */
 
 static uint64_t sim_ns(void) { return avr_cycles_to_nsec(avr, avr->cycle); }
 
@@ -84,6 +100,7 @@ static void on_servo_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     int i = *(int *)param;
     if (value) {
         rise[i] = avr->cycle;
+        rose_last = i;
     } else if (rise[i]) {
         width_ns[i] = avr_cycles_to_nsec(avr, avr->cycle - rise[i]);
         rise[i] = 0;
@@ -94,6 +111,30 @@ static void on_servo_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
             printf("\n");
         }
     }
+}
+
+/* OCR1A written (its low byte commits the 16-bit value; the high byte is already in place).
+ * Right after servo i's pin rose, the increment is servo i's pulse: a new width is reported
+ * at the moment the pin's output first differs from the old pulse (rise + the shorter width). */
+static void on_ocr1a_write(struct avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    (void)addr;
+    (void)param;
+    uint16_t ocr = (uint16_t)(v | ((uint16_t)a->data[OCR1A_HIGH] << 8));
+    int i = rose_last;
+    rose_last = -1;
+    if (i >= 0 && trace) {
+        uint16_t ticks = (uint16_t)(ocr - ocr1a_last);
+        uint64_t w = ticks > BRAVE_TRIM_TICKS ? (uint64_t)(ticks - BRAVE_TRIM_TICKS) * 500ull : 0;
+        uint64_t was = compare_ns[i];
+        if (w != was) {
+            uint64_t shorter = was && was < w ? was : w;
+            uint64_t at = avr_cycles_to_nsec(a, rise[i]) + shorter;
+            printf("P %llu %llu %d %llu\n", (unsigned long long)at, (unsigned long long)wall_ns(), i,
+                   (unsigned long long)w);
+            compare_ns[i] = w;
+        }
+    }
+    ocr1a_last = ocr;
 }
 
 static void on_led(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -437,6 +478,8 @@ int main(int argc, char **argv) {
     }
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(board->led.port), board->led.bit),
                             on_led, NULL);
+    if (trace)
+        avr_register_io_write(avr, OCR1A_LOW, on_ocr1a_write, NULL);
 
     if (link_path) {
         unlink(link_path);
@@ -471,6 +514,8 @@ int main(int argc, char **argv) {
     fflush(stdout);
 
     const uint64_t t0 = wall_ns();
+    if (trace)
+        printf("Z 0 %llu\n", (unsigned long long)t0);
     avr_cycle_count_t slice = avr_usec_to_cycles(avr, slice_us);
     avr->sleep = sleep_nothing;
     avr_cycle_timer_register(avr, slice, on_slice, &slice);

@@ -324,7 +324,7 @@ def _report(args, ticks, writes, delims, requests, changes, zero, elapsed, load0
             t_pulse = _pulse_of(kc, ticks, changes, got[1], servos) if got else None
             if t_pulse is not None and zero is not None:
                 caused_matched += 1
-                wall["ramp"].append((kc - k) * 10.0)
+                wall["ramp"].append((c["write"][0][0] - r["write"][0][0]) * 1e3)
                 wall["caused"].append((zero + t_pulse - pull[0]) * 1e3)
     n_dec = sum(1 for r in ticks if r["decision"] is not None)
     print(f"end-to-end latency on the real parts: {args.seconds:g} s of {Path(args.file).name} over LSL "
@@ -348,7 +348,7 @@ def _report(args, ticks, writes, delims, requests, changes, zero, elapsed, load0
             ("write -> acknowledgement decoded (round trip)", "ack"),
             ("board: in its UART -> pulse width changed", "board"),
             ("END TO END, to the pulse: pulled -> pulse changed", "pulse"),
-            ("ruckig ramp: decision -> first command it changed", "ramp"),
+            ("ruckig ramp: its own command -> first one it changed", "ramp"),
             ("END TO END, to the pulse it caused (ramp included)", "caused")]
     print(f"  {'wall time, ms':<54} (CPU time of this thread beside it where it is the host's)")
     print(f"  {'(before the start) newest sample: its time -> pulled':<54} {_stats(wall['age'])}")

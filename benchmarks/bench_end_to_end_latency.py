@@ -87,7 +87,8 @@ def _stats(ms) -> str:
     if not x.size:
         return "n 0"
     p = np.percentile(x, [50, 95, 99])
-    return f"p50 {p[0]:7.3f}  p95 {p[1]:7.3f}  p99 {p[2]:7.3f}  max {x.max():7.3f} ms  (n {x.size})"
+    return (f"p50 {p[0]:7.3f}  p95 {p[1]:7.3f}  p99 {p[2]:7.3f}  min {x.min():7.3f}  max {x.max():7.3f} ms"
+            f"  (n {x.size})")
 
 
 def _run(args, sim, name: str) -> tuple[list[dict], list[tuple[float, float]], float]:
@@ -153,9 +154,10 @@ def _run(args, sim, name: str) -> tuple[list[dict], list[tuple[float, float]], f
     start = clock.now()
     while clock.now() - start < args.seconds:
         t = clock.now()
-        rec = {"t": t - start, "decision": None, "k": len(ticks)}
+        rec = {"t": t - start, "decision": None, "k": len(ticks), "due": False}
         twin = None
         if due.due(t):
+            rec["due"] = True
             before_targets, twin = controller.targets.copy(), _clone_smoother(smoother)
             n_pulls = len(pulls)
             rec["read0"] = _now()
@@ -332,9 +334,16 @@ def _report(args, ticks, writes, delims, requests, changes, zero, elapsed, load0
           f"Mega in simavr in real time ({args.priority} priority); measured process pinned to core "
           f"{sorted(mine)}, nice {os.nice(0)}")
     print(f"load average {load0[0]:.2f} before, {load1[0]:.2f} after, on {os.cpu_count()} cores")
-    print(f"decisions: {n_dec} in {elapsed:.1f} s = {n_dec / elapsed:.2f} Hz (asked 15 Hz); after "
-          f"{WARMUP_S:g} s warm-up {len(decided)}: {labels}; control ticks {len(ticks)} "
+    print(f"decisions: {n_dec} in {elapsed:.1f} s = {n_dec / elapsed:.2f} Hz (asked 15 Hz); after the "
+          f"{WARMUP_S:g} s warm-up {len(decided)} = {len(decided) / (elapsed - WARMUP_S):.2f} Hz: {labels}; "
+          f"control ticks {len(ticks)} "
           f"({len(ticks) / elapsed:.1f} Hz, asked 100 Hz)")
+    gaps = np.diff([r["t"] for r in ticks]) * 1e3
+    print(f"control tick to tick (wall): {_stats(gaps)}; gaps of a whole decision period or more: "
+          f"{int(np.sum(gaps >= 1e3 / 15))}")
+    idle_due = [r for r in ticks if r["due"] and r["decision"] is None]
+    print(f"decision ticks due {sum(r['due'] for r in ticks)}, without a decision {len(idle_due)} "
+          f"({sum(r['pull'] is None for r in idle_due)} of them had pulled no new sample)")
     print(f"decisions whose own command moved a servo: {moved_n}, its pulse change found: {matched_n}; "
           f"decisions that changed a later command before the next decision: {caused_n}, pulse found: "
           f"{caused_matched}")

@@ -19,12 +19,13 @@ Prints figures; not a test. What runs (docs/latency.md has the definitions and t
   and each servo pulse-width change read from the Timer1 compare (P).
 
 Definition. Start: the moment the pull that returned the decision's newest sample came back
-from the inlet (`LSLSource.on_pull`). A decision counts when its own command (the SET_TARGETS
-sent in the same tick, after it) moves a servo and the decision changed that command (ruckig
-stepped toward the targets before the decision would have given other tenths of a degree). Ends:
-(a) the command in the board's UART (computational: host + link) and (b) the first pulse-width
-change of a moved servo after that whose width is that command's or a later one's (the firmware
-applies its newest target at its 20 ms slew step; a servo sees a pulse every 20 ms).
+from the inlet (`LSLSource.on_pull`). Ends: (a) the decision's own command (the SET_TARGETS sent
+in the same tick, after it) in the board's UART: the computational figure, host + link; (b) for
+a decision whose own command moved a servo, the first pulse-width change of a moved servo after
+that command reached the board whose width is that command's or a later one's (the firmware
+applies its newest target at its 20 ms slew step; a servo sees a pulse every 20 ms); (c) the
+pulse of the first command the decision changed (a copy of ruckig stepped toward the targets
+before the decision would have given other tenths of a degree), ruckig's ramp included.
 """
 from __future__ import annotations
 

@@ -220,12 +220,11 @@ def _pulse_of(k: int, ticks: list[dict], changes, r_sim: float, moved) -> float 
 
 def main() -> None:
     from brave_sim.backends.firmware_sim import FirmwareSim, build_firmware
-    from brave_sim.paths import MODELS, REPO_ROOT
+    from brave_sim.paths import MODELS, shared_data_dir
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
-    ap.add_argument("--file", default=str(REPO_ROOT.parent / "shared" / "data" / "eeg" / "eegmmidb16"
-                                          / "S002" / "S002R12.edf"))
+    ap.add_argument("--file", default=str(shared_data_dir() / "eeg" / "eegmmidb16" / "S002" / "S002R12.edf"))
     ap.add_argument("--bundle", default=str(MODELS / "eegmmidb_cohort"))
     ap.add_argument("--priority", default="normal", choices=("normal", "rt"),
                     help="rt: the measured process and the simulated board SCHED_FIFO (root), so the "

@@ -20,6 +20,7 @@ SUBCOMMAND_MODULES = (
     "brave_sim.voice.enrol_cli",  # voice-enroll
     "brave_sim.backends.cli",     # firmware
     "brave_sim.study.cli",        # sweep
+    "brave_sim.session.cli",      # session
 )
 
 

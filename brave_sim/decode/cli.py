@@ -190,9 +190,6 @@ def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
     """A second cue-based session, not trained on, streamed through the new bundle as the loop
     does; the lowest threshold whose false movements at rest stay within --rest-false goes into
     the bundle's manifest (brave_sim.decode.operating_point)."""
-    from brave_sim.decode.online import OnlineDecoder
-    from brave_sim.decode.operating_point import stream_session, tradeoff, write_operating_point
-
     log(f"operating point: a second session of {args.operating_trials} cues per class")
     session = record_calibration(args.source, args.operating_trials, seed=args.seed + 1,
                                  trial_s=args.trial_s, rest_s=args.rest_s, subject=args.subject,
@@ -200,9 +197,17 @@ def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
                                               else args.seed)
                                  if args.source.strip().lower().startswith("synthetic") else None,
                                  log=log, progress=progress)
+    return choose_operating_point(bundle, session, args.rest_false, log=log, source=args.source,
+                                  trials_per_class=args.operating_trials, session_seed=args.seed + 1)
+
+
+def choose_operating_point(bundle: Path, session, rest_false: float, log=print, **about) -> dict:
+    """Stream the recorded `session` (MNE Raw) through `bundle`, write the pick into it."""
+    from brave_sim.decode.online import OnlineDecoder
+    from brave_sim.decode.operating_point import stream_session, tradeoff, write_operating_point
+
     rows = tradeoff(stream_session(OnlineDecoder.from_bundle(bundle), session))
-    pick = write_operating_point(bundle, rows, args.rest_false, source=args.source,
-                                 trials_per_class=args.operating_trials, session_seed=args.seed + 1)
+    pick = write_operating_point(bundle, rows, rest_false, **about)
     log(f"operating point: threshold {pick['threshold']} (rest decisions that move "
         f"{pick['rest_false_movement']:.1%}, imagery decisions followed {pick['imagery_recall']:.1%}"
         f"{'' if pick['within_budget'] else '; no threshold was within the budget: the strictest'})")

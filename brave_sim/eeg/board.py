@@ -8,6 +8,7 @@ samples to µV. The BRAVE paper ran at gain x8.
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 
 import numpy as np
 from scipy import signal
@@ -34,6 +35,41 @@ def board_id_of(name: str) -> int:
         if candidate in BoardIds.__members__:
             return int(BoardIds[candidate].value)
     raise BraveError(f"unknown BrainFlow board {name!r}; try cyton_daisy, cyton, synthetic or playback")
+
+
+#: what the spec string of a board may set (`brainflow:BOARD,KEY=VALUE,...`)
+SPEC_KEYS = ("serial_port", "file", "gain")
+
+
+def parse_board_spec(arg: str) -> tuple[str, dict]:
+    """ "cyton_daisy,serial_port=/dev/ttyUSB0" -> ("cyton_daisy", {"serial_port": "/dev/ttyUSB0"})."""
+    board, *items = [part.strip() for part in arg.split(",")]
+    options = {}
+    for item in filter(None, items):
+        key, eq, value = item.partition("=")
+        if not eq or key.strip() not in SPEC_KEYS:
+            raise BraveError(f"brainflow:{arg}: {item!r} is not KEY=VALUE with KEY one of "
+                             f"{', '.join(SPEC_KEYS)}.")
+        options[key.strip()] = value.strip()
+    return board, options
+
+
+def start_error(board: str, exc, serial_port: str | None) -> str:
+    """BrainFlow's error code as the sentence a wearer's operator can act on."""
+    code = getattr(exc, "exit_code", None)
+    name = {1: "PORT_ALREADY_OPEN_ERROR", 2: "UNABLE_TO_OPEN_PORT_ERROR", 7: "BOARD_NOT_READY_ERROR",
+            13: "INVALID_ARGUMENTS_ERROR", 16: "ANOTHER_BOARD_IS_CREATED_ERROR"}.get(code)
+    where = f"on {serial_port}" if serial_port else "(no serial port given)"
+    why = {"PORT_ALREADY_OPEN_ERROR": "it is busy: another program or session holds its port",
+           "ANOTHER_BOARD_IS_CREATED_ERROR": "it is busy: another session of this board is open "
+                                             "(close it first)",
+           "UNABLE_TO_OPEN_PORT_ERROR": f"no board answers {where} (is the dongle plugged in, "
+                                        "and no other program using it?)",
+           "BOARD_NOT_READY_ERROR": f"the board {where} does not answer (is it switched on, the "
+                                    "dongle's switch on PC?)",
+           "INVALID_ARGUMENTS_ERROR": f"BrainFlow refused the board's settings {where} (a Cyton "
+                                      "needs serial_port=..., a playback board file=...)"}
+    return f"BrainFlow could not start board {board}: {why[name] if name else exc}."
 
 
 def gain_commands(gain: int, n_channels: int = 16) -> list[str]:
@@ -66,6 +102,8 @@ class BrainFlowSource:
             params.serial_port = serial_port
         descr_id = self.board_id
         if file:
+            if not Path(file).is_file():
+                raise BraveError(f"the BrainFlow playback file {file} does not exist.")
             params.file = str(file)
             params.master_board = board_id_of(master_board)
             descr_id = params.master_board
@@ -99,7 +137,7 @@ class BrainFlowSource:
             self.shim.start_stream()
         except BrainFlowError as exc:
             self._release()
-            raise BraveError(f"BrainFlow could not start board {board}: {exc}") from exc
+            raise BraveError(start_error(board, exc, serial_port)) from exc
         self._offset = None
         self.closed = False
 

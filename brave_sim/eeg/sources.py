@@ -5,7 +5,9 @@
 - `replay:FILE`: a recording played straight (kw: realtime, loop)
 - `intent-replay:FILE[,FILE...]`: real trials that follow the intent (kw: label_map, crossfade_s)
 - `lsl:NAME` (or `lsl:` for the first stream of type EEG): any LSL EEG stream
-- `brainflow:BOARD`: a BrainFlow board (kw: serial_port, file, gain)
+- `brainflow:BOARD[,KEY=VALUE...]`: a BrainFlow board (kw or spec keys: serial_port, file, gain),
+  e.g. `brainflow:cyton_daisy,serial_port=/dev/ttyUSB0` or `brainflow:playback,file=rec.csv`, so
+  one spec string names a whole source (a session folder keeps just that string)
 
 Every source comes wrapped in a `MonitoredSource`, so `chunk.faults` flags bad input.
 """
@@ -65,8 +67,12 @@ def make_source(spec: str, clock, seed: int = 0, subject: int = 0, monitor: bool
         src = LSLSource(arg or None, clock, stream_type=kw.pop("stream_type", "EEG"),
                         timeout=kw.pop("timeout", 5.0))
     elif kind == "brainflow":
-        from brave_sim.eeg.board import BrainFlowSource
+        from brave_sim.eeg.board import BrainFlowSource, parse_board_spec
 
+        arg, spec_kw = parse_board_spec(arg)
+        for key, value in spec_kw.items():
+            if kw.get(key) is None:
+                kw[key] = value
         src = BrainFlowSource(arg or "cyton_daisy", clock, serial_port=kw.pop("serial_port", None),
                               file=kw.pop("file", None), gain=int(kw.pop("gain", 8)), sfreq=sfreq)
     else:

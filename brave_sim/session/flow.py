@@ -195,10 +195,10 @@ def _bids_subject(name: str) -> str:
 def check(folder: SessionFolder, opts: SessionOptions, log=print, rerun: bool = False) -> dict:
     """Signal check: per electrode railed / flat / line noise / drift, a go or no-go."""
     def work():
-        from brave_sim.session.signal_check import run_signal_check
-
         spec = folder.meta["source"]
         folder.check_montage(*probe_source(spec, opts.seed, opts.subject), f"the source {spec}")
+        from brave_sim.session.signal_check import run_signal_check
+
         out = folder.step_dir("check")
         result = run_signal_check(spec, opts.check_seconds, out, log=log, rerun=rerun)
         bad = [c["name"] for c in result["channels"] if c.get("verdict") != "ok"]
@@ -358,8 +358,7 @@ def run(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
         if profile is not None and scenario.voice.kind == "speech":
             overrides["voice__profile"] = str(profile.resolve())
         scenario = scenario.with_overrides(**overrides)
-        if not spec.strip().lower().startswith("synthetic"):
-            folder.check_montage(*probe_source(spec, opts.seed, opts.subject), f"the source {spec}")
+        folder.check_montage(*probe_source(spec, opts.seed, opts.subject), f"the source {spec}")
         runs = folder.step_dir("run")
         k = 1 + max((int(p.name) for p in runs.iterdir() if p.name.isdigit()), default=0)
         out = runs / str(k)

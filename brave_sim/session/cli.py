@@ -20,21 +20,21 @@ a wearer's session, one command per step (or `resume` for all that is left):
   brave session report ana           # sessions/ana/report.html
   brave session status ana"""
 
-#: per-step options (flag -> (type, help)); `new` takes them all and stores them
+#: per-step options (flag -> (type or choices, help)); `new` takes them all and stores them
 STEP_OPTIONS = {
     "check": {"--check-seconds": (float, "seconds of signal the check looks at"),
               "--accept-no-go": (bool, "go on after a no-go (the operator's call, recorded)")},
     "calibrate": {"--trials": (int, "cues per class"),
                   "--trial-s": (float, "seconds of imagery per cue"),
                   "--rest-s": (float, "seconds of rest after each cue"),
-                  "--cues": (str, "how the wearer sees the cues: web, terminal or none"),
+                  "--cues": (("web", "terminal", "none"), "how the wearer sees the cues"),
                   "--no-lsl-markers": (bool, "do not publish the cues as the LSL stream brave-cues"),
                   "--classes": (str, "classes to cue (default: the cohort decoder's where the "
                                      "montage fits, else left,right,idle)"),
                   "--subject": (int, "synthetic source: member of the cohort"),
                   "--seed": (int, "seed of the cue order (and a synthetic source)")},
     "train": {"--cohort": (str, "pretrained bundle to adapt where montage, rate and classes "
-                                "match (default models/eegmmidb_cohort)"),
+                                "match (default models/eegmmidb_cohort; none: never)"),
               "--adapt": (str, "adaptation method (brave_sim.decode.transfer)"),
               "--train-options": (str, "`brave train` options for training from scratch, "
                                        "e.g. '--epochs 10 --members cnn,ts'")},
@@ -46,7 +46,7 @@ STEP_OPTIONS = {
               "--takes": (int, "--mic: clips per word")},
     "run": {"--scenario": (str, "scenario TOML (default scenarios/grasp_synthetic.toml); its EEG "
                                 "and decoder become the session's"),
-            "--backend": (str, "sim (the MuJoCo twin) or serial (the arm)"),
+            "--backend": (("sim", "serial"), "sim (the MuJoCo twin) or serial (the arm)"),
             "--port": (str, "serial port of the arm"),
             "--run-seed": (int, "episode seed (default: the scenario's)"),
             "--timeout-s": (float, "episode time limit (default: the scenario's)")},
@@ -59,6 +59,8 @@ def _add_step_options(p, steps) -> None:
         for flag, (kind, text) in STEP_OPTIONS[step].items():
             if kind is bool:
                 p.add_argument(flag, action="store_true", default=None, help=text)
+            elif isinstance(kind, tuple):
+                p.add_argument(flag, choices=kind, default=None, help=text)
             else:
                 p.add_argument(flag, type=kind, default=None, help=text)
 

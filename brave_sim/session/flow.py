@@ -23,6 +23,7 @@ from brave_sim.session.folder import STEPS, SessionFolder
 COHORT_BUNDLE = MODELS / "eegmmidb_cohort"
 #: the classes cued when the session trains from scratch (the loop's three)
 SCRATCH_CLASSES = ("left", "right", "idle")
+DEFAULT_SCENARIO = SCENARIOS / "grasp_synthetic.toml"
 FLOW = STEPS + ("report",)
 
 
@@ -40,7 +41,7 @@ class SessionOptions:
     cues: str = "terminal"                  # web | terminal | none
     lsl_markers: bool = True                # cues also as the LSL marker stream "brave-cues"
     classes: str = ""                       # empty: the cohort's where it fits, else left,right,idle
-    cohort: str = str(COHORT_BUNDLE)
+    cohort: str = ""                        # empty: models/eegmmidb_cohort; "none": no cohort
     adapt: str = "recentre_meta"
     train_options: str = ""                 # `brave train` options for training from scratch
     operating_trials: int = 10
@@ -49,7 +50,7 @@ class SessionOptions:
     voice_clips: str = ""                   # DIR/<word>/*.wav
     mic: bool = False
     takes: int = 5
-    scenario: str = str(SCENARIOS / "grasp_synthetic.toml")
+    scenario: str = ""                      # empty: scenarios/grasp_synthetic.toml
     backend: str = "sim"                    # sim (the MuJoCo twin) | serial (the arm)
     port: str = ""
     run_seed: int = -1                      # -1: the scenario's seed
@@ -62,6 +63,17 @@ class SessionOptions:
         stored = {k: v for k, v in (folder.meta.get("options") or {}).items() if k in names}
         stored.update({k: v for k, v in overrides.items() if v is not None and k in names})
         return cls(**stored)
+
+    @property
+    def cohort_bundle(self) -> Path | None:
+        """The pretrained bundle to adapt (None: train from scratch)."""
+        if self.cohort.strip().lower() == "none":
+            return None
+        return Path(self.cohort) if self.cohort else COHORT_BUNDLE
+
+    @property
+    def scenario_file(self) -> Path:
+        return Path(self.scenario) if self.scenario else DEFAULT_SCENARIO
 
 
 # ---------------------------------------------------------------- helpers
@@ -121,9 +133,9 @@ def cohort_fits(folder: SessionFolder, opts: SessionOptions) -> dict | None:
     """The cohort bundle's manifest when the session's montage and rate are its own, else None."""
     from brave_sim.decode.bundle import verify_bundle
 
-    if not opts.cohort or not Path(opts.cohort).exists():
+    if opts.cohort_bundle is None:
         return None
-    manifest = verify_bundle(opts.cohort)
+    manifest = verify_bundle(opts.cohort_bundle)
     same = ([str(c) for c in manifest.get("ch_names") or []] == folder.ch_names
             and abs(float(manifest["sfreq"]) - folder.sfreq) < 1e-6)
     return manifest if same else None
@@ -253,14 +265,15 @@ def train(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
 
             if opts.adapt not in METHODS:
                 raise BraveError(f"--adapt {opts.adapt!r} is unknown; use one of {', '.join(METHODS)}.")
-            adapt_bundle(opts.cohort, [raw], event_map, out, opts.adapt, subjects=["wearer"],
-                         metadata={"data": data}, log=log)
-            how = f"adapted from {opts.cohort} ({opts.adapt})"
+            adapt_bundle(opts.cohort_bundle, [raw], event_map, out, opts.adapt,
+                         subjects=["wearer"], metadata={"data": data}, log=log)
+            how = f"adapted from {opts.cohort_bundle.name} ({opts.adapt})"
         else:
             from brave_sim.decode.train import train_bundle
 
             why = ("the session's classes are not the cohort's" if cohort is not None
-                   else "no cohort bundle of this montage and rate")
+                   else "--cohort none" if opts.cohort_bundle is None
+                   else "the cohort bundle has another montage or rate")
             train_bundle([raw], event_map, out, _train_settings(opts.train_options),
                          metadata={"data": data}, subjects=["wearer"], log=log)
             how = f"trained from scratch ({why})"
@@ -353,7 +366,7 @@ def run(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
                      "decoder__threshold": 0.0, "decoder__hysteresis": None}  # the bundle's own
         if opts.timeout_s > 0:
             overrides["task__timeout_s"] = opts.timeout_s
-        scenario = load_scenario(opts.scenario)
+        scenario = load_scenario(opts.scenario_file)
         profile = folder.output("enrol", "profile")
         if profile is not None and scenario.voice.kind == "speech":
             overrides["voice__profile"] = str(profile.resolve())

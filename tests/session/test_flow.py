@@ -91,6 +91,14 @@ def test_train_adapts_the_cohort_then_runs_on_the_twin(tmp_path, capsys):
     # a second run goes into runs/2/
     main(["session", "run", "ana", "--root", str(tmp_path)])
     assert SessionFolder.open("ana", tmp_path).last("run")["outputs"]["run"] == "runs/2"
+    # the arm not there: one sentence, exit 2, the failure on record, the runs kept
+    capsys.readouterr()
+    assert main(["session", "run", "ana", "--root", str(tmp_path), "--backend", "serial",
+                 "--port", "/dev/brave-nowhere"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "does not exist" in err
+    assert steps_of(tmp_path)[-1] == ("run", "failed")
+    assert (tmp_path / "ana" / "runs" / "2" / "summary.json").is_file()
 
 
 def test_train_from_scratch_when_the_classes_are_not_the_cohorts(tmp_path):

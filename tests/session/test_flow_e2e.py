@@ -128,3 +128,16 @@ def test_resume_on_the_synthetic_board_with_web_cues(tmp_path, capsys):
     # a second resume has nothing left but the report
     assert session(root, "bo", "resume") == 0
     assert [s["step"] for s in SessionFolder.open("bo", root).meta["steps"]][-1] == "report"
+
+
+def test_calibrating_a_folder_of_another_montage_records_nothing(tmp_path, capsys):
+    from brave_sim.interfaces import CYTON_DAISY_CHANNELS
+
+    SessionFolder.create("eight", source="synthetic", ch_names=CYTON_DAISY_CHANNELS[:8],
+                         sfreq=125.0, root=tmp_path, extra={"options": {"cues": "none"}})
+    assert session(tmp_path, "eight", "calibrate") == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "start a new session for another montage" in err
+    assert not (tmp_path / "eight" / "calibration" / "stream").exists()
+    line = SessionFolder.open("eight", tmp_path).last("calibrate", "failed")
+    assert "another montage" in line["summary"]["reason"]

@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+from brave_sim.progress import Progress, add_quiet_flag
 from brave_sim.session.folder import DEFAULT_ROOT, STEPS, SessionFolder
 
 EXAMPLE = """\
@@ -81,6 +82,8 @@ def _overrides(args) -> dict:
 
 
 def register(subparsers) -> None:
+    from brave_sim.session.flow import WITH_PROGRESS
+
     p = subparsers.add_parser("session", help="a wearer's guided session: check, calibrate, train, "
                                               "operating point, voice, run, report",
                               description=__doc__.splitlines()[0], epilog=EXAMPLE,
@@ -103,6 +106,7 @@ def register(subparsers) -> None:
     resume = sub.add_parser("resume", help="run the steps not done yet, in order, then the report")
     resume.add_argument("name")
     _add_root(resume)
+    add_quiet_flag(resume)
     resume.set_defaults(func=cmd_resume)
 
     for step in (*STEPS, "report"):
@@ -112,6 +116,8 @@ def register(subparsers) -> None:
         _add_step_options(s, [step])
         if step == "check":
             s.add_argument("--rerun", action="store_true", help="also a live view (check.rrd)")
+        if step in WITH_PROGRESS:
+            add_quiet_flag(s)
         s.set_defaults(func=cmd_step, step=step)
 
 
@@ -162,20 +168,20 @@ def cmd_resume(args) -> int:
     from brave_sim.session.flow import SessionOptions, resume
 
     folder = SessionFolder.open(args.name, args.root)
-    ran = resume(folder, SessionOptions.of(folder))
+    with Progress(f"brave session resume {folder.name}", quiet=args.quiet) as progress:
+        ran = resume(folder, SessionOptions.of(folder), progress=progress)
     print(f"session {folder.name}: ran {', '.join(ran)}")
     return 0
 
 
 def cmd_step(args) -> int:
-    from brave_sim.session.flow import STEP_FUNCTIONS, SessionOptions
+    from brave_sim.session.flow import SessionOptions, run_step
 
     folder = SessionFolder.open(args.name, args.root)
     opts = SessionOptions.of(folder, **_overrides(args))
-    if args.step == "check":
-        STEP_FUNCTIONS["check"](folder, opts, rerun=args.rerun)
-    else:
-        STEP_FUNCTIONS[args.step](folder, opts)
+    kw = {"rerun": args.rerun} if args.step == "check" else {}
+    with Progress(f"brave session {args.step}", quiet=getattr(args, "quiet", True)) as progress:
+        run_step(args.step, folder, opts, progress=progress, **kw)
     if args.step == "run" and not folder.last("run")["summary"].get("success"):
         return 1   # as `brave run`: the episode ran, the grasp was not completed
     return 0

@@ -175,7 +175,7 @@ def _cue_observers(opts: SessionOptions, log):
 
 
 def _record(folder: SessionFolder, step: str, opts: SessionOptions, n_trials: int, seed: int,
-            classes, log):
+            classes, log, progress=None):
     """A cue session written to disk as it arrives (step_dir/stream), saved as raw.fif."""
     from brave_sim.decode.cli import record_calibration
     from brave_sim.session.recorder import StreamRecorder, save_fif
@@ -187,7 +187,7 @@ def _record(folder: SessionFolder, step: str, opts: SessionOptions, n_trials: in
         cues = _cue_observers(opts, log)
         raw = record_calibration(
             folder.meta["source"], n_trials, seed=seed, trial_s=opts.trial_s, rest_s=opts.rest_s,
-            subject=opts.subject, classes=tuple(classes),
+            subject=opts.subject, classes=tuple(classes), progress=progress,
             log=lambda m: None if m.startswith("cue:") else log(m),  # the cue observers show cues
             observers=[MontageGuard(folder, f"the source {folder.meta['source']}"), recorder, *cues])
     finally:
@@ -227,13 +227,14 @@ def check(folder: SessionFolder, opts: SessionOptions, log=print, rerun: bool = 
     return _step(folder, "check", work, log)
 
 
-def calibrate(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
+def calibrate(folder: SessionFolder, opts: SessionOptions, log=print, progress=None) -> dict:
     """A cue-based recording, crash-safe on disk, then saved as FIF and as BIDS."""
     def work():
         from brave_sim.session.recorder import save_bids
 
         classes = session_classes(folder, opts)
-        raw, out, fif = _record(folder, "calibrate", opts, opts.trials, opts.seed, classes, log)
+        raw, out, fif = _record(folder, "calibrate", opts, opts.trials, opts.seed, classes, log,
+                                progress)
         bids = save_bids(raw, out / "bids", subject=_bids_subject(folder.name), session="01",
                          task="calibration")
         return ({"stream": out / "stream", "fif": fif, "bids": bids},
@@ -242,7 +243,7 @@ def calibrate(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
     return _step(folder, "calibrate", work, log)
 
 
-def train(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
+def train(folder: SessionFolder, opts: SessionOptions, log=print, progress=None) -> dict:
     """The wearer's decoder: the cohort bundle adapted where it fits, else trained from scratch."""
     def work():
         import mne
@@ -275,7 +276,8 @@ def train(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
                    else "--cohort none" if opts.cohort_bundle is None
                    else "the cohort bundle has another montage or rate")
             train_bundle([raw], event_map, out, _train_settings(opts.train_options),
-                         metadata={"data": data}, subjects=["wearer"], log=log)
+                         metadata={"data": data}, subjects=["wearer"], log=log,
+                         progress=progress)
             how = f"trained from scratch ({why})"
         return {"bundle": out}, {"decoder": how, "classes": classes}
     return _step(folder, "train", work, log)
@@ -296,7 +298,8 @@ def _train_settings(options: str):
     return decode_cli._settings(args)
 
 
-def operating_point(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
+def operating_point(folder: SessionFolder, opts: SessionOptions, log=print,
+                    progress=None) -> dict:
     """A second cue session (not trained on), recorded the same way; the threshold it picks
     goes into the session's bundle."""
     def work():
@@ -310,7 +313,7 @@ def operating_point(folder: SessionFolder, opts: SessionOptions, log=print) -> d
         bundle = folder.output("train", "bundle")
         classes = verify_bundle(bundle)["classes"]
         raw, out, fif = _record(folder, "operating-point", opts, opts.operating_trials,
-                                opts.seed + 1, classes, log)
+                                opts.seed + 1, classes, log, progress)
         pick = choose_operating_point(bundle, raw, opts.rest_false, log=log,
                                       source=folder.meta["source"],
                                       trials_per_class=opts.operating_trials,
@@ -403,13 +406,25 @@ STEP_FUNCTIONS = {"check": check, "calibrate": calibrate, "train": train,
                   "operating-point": operating_point, "enrol": enrol, "run": run, "report": report}
 
 
-def resume(folder: SessionFolder, opts: SessionOptions, log=print) -> list[str]:
+#: the steps that take a progress reporter (brave_sim.progress)
+WITH_PROGRESS = ("calibrate", "train", "operating-point")
+
+
+def run_step(step: str, folder: SessionFolder, opts: SessionOptions, log=print, progress=None,
+             **kw) -> dict:
+    """One step by name (the progress reporter goes to the steps that take one)."""
+    if step in WITH_PROGRESS:
+        kw["progress"] = progress
+    return STEP_FUNCTIONS[step](folder, opts, log=log, **kw)
+
+
+def resume(folder: SessionFolder, opts: SessionOptions, log=print, progress=None) -> list[str]:
     """Run the steps not done yet, in order, then the report; stops at the first that fails."""
     ran = []
     for step in STEPS:
         if folder.done(step):
             continue
-        STEP_FUNCTIONS[step](folder, opts, log=log)
+        run_step(step, folder, opts, log=log, progress=progress)
         ran.append(step)
     report(folder, opts, log=log)
     return ran + ["report"]

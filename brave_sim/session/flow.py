@@ -152,9 +152,9 @@ def session_classes(folder: SessionFolder, opts: SessionOptions) -> tuple[str, .
     return tuple(manifest["classes"]) if manifest else SCRATCH_CLASSES
 
 
-def _cue_observers(opts: SessionOptions, log):
-    """The cue display the options ask for, and the LSL marker outlet."""
-    observers = []
+def _cue_observers(opts: SessionOptions, log, observers: list) -> list:
+    """The cue display the options ask for, and the LSL marker outlet, appended to `observers`
+    as each opens (so the caller closes whatever opened, even if a later one fails)."""
     if opts.cues == "web":
         from brave_sim.session.cue_display import WebCueDisplay
 
@@ -184,7 +184,7 @@ def _record(folder: SessionFolder, step: str, opts: SessionOptions, n_trials: in
     recorder = StreamRecorder(out)
     cues = []
     try:
-        cues = _cue_observers(opts, log)
+        _cue_observers(opts, log, cues)
         raw = record_calibration(
             folder.meta["source"], n_trials, seed=seed, trial_s=opts.trial_s, rest_s=opts.rest_s,
             subject=opts.subject, classes=tuple(classes), progress=progress,

@@ -22,6 +22,7 @@ SUBCOMMAND_MODULES = (
     "brave_sim.study.cli",        # sweep
     "brave_sim.session.report_cli",  # session-report
     "brave_sim.session.signal_check_cli",  # signal-check
+    "brave_sim.session.cli",      # session
 )
 
 

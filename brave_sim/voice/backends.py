@@ -180,8 +180,8 @@ class Whisper:
         return word, float(np.exp(logprob))
 
 
-BACKENDS = ("kws", "embed", "embed-sc", "fusion", "fusion-embed", "fusion-whisper", "pocketsphinx", "pocketsphinx-plain",
-            "whisper")
+BACKENDS = ("kws", "embed", "embed-sc", "embed-sc-dev", "fusion", "fusion-embed", "fusion-whisper", "pocketsphinx",
+            "pocketsphinx-plain", "whisper")
 
 
 def make_backend(name: str, words, model_dir=None):
@@ -191,10 +191,10 @@ def make_backend(name: str, words, model_dir=None):
     if name == "embed":
         from brave_sim.voice.embed import EmbedSpotter
         return EmbedSpotter(model_dir)
-    if name == "embed-sc":
-        from brave_sim.voice.embed import EMBED_SC_DIR, EmbedSpotter
-        spotter = EmbedSpotter(model_dir or EMBED_SC_DIR)
-        spotter.name = "embed-sc"
+    if name in ("embed-sc", "embed-sc-dev"):
+        from brave_sim.voice.embed import EMBED_SC_DEV_DIR, EMBED_SC_DIR, EmbedSpotter
+        spotter = EmbedSpotter(model_dir or (EMBED_SC_DIR if name == "embed-sc" else EMBED_SC_DEV_DIR))
+        spotter.name = name
         return spotter
     if name == "fusion":
         from brave_sim.voice.fusion import FusionRecognizer

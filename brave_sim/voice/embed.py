@@ -23,6 +23,8 @@ from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
 EMBED_DIR = Path(__file__).resolve().parent / "models" / "embed"
 #: the head trained on speech_train's 2,272 speakers (issue 16; research/voice/train_embed_sc.py)
 EMBED_SC_DIR = Path(__file__).resolve().parent / "models" / "embed_sc"
+#: the same recipe + the test folder's non-test speakers' on/off/other words (issue 16, round 9)
+EMBED_SC_DEV_DIR = Path(__file__).resolve().parent / "models" / "embed_sc_dev"
 WEIGHTS_FILE = "embed.safetensors"
 META_FILE = "embed.json"
 

@@ -34,6 +34,7 @@ from brave_sim.paths import shared_data_dir
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
 from brave_sim.voice.vocabulary import DEFAULT
+from research.voice.dev_clips import AUG_SPLIT
 from research.voice.sc_clips import NEGATIVE_WORDS, RESERVED
 from research.voice.sc_features import DEFAULT_CACHE, load_features
 from research.voice.train_embed import CLASSES, SPLIT_PATH, Augmenter, as_stored, fit_heads, predict, train_noise
@@ -168,26 +169,32 @@ def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
 
 
 def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed: int, log,
-                fit_cache: Path | None = None, only_fit: str | None = None) -> dict:
+                fit_cache: Path | None = None, only_fit: str | None = None, dev: np.ndarray | None = None) -> dict:
     """Out-of-fold and validation figures of one head recipe, its threshold and its final head.
-    only_fit ("0", "1", ... or "final"): fit that piece into fit_cache and return None."""
+    only_fit ("0", "1", ... or "final"): fit that piece into fit_cache and return None.
+    dev (a mask over clips, round 9): rows from the test folder's non-test speakers (dev_clips);
+    their other speech, scored out of fold / on validation, is one more pool for the threshold.
+    Rows of split AUG_SPLIT are fitted on (in their speaker's fold) but never scored."""
     split = np.array([c.split for c in clips])
     speaker = np.array([c.speaker for c in clips])
     word = np.array([c.word for c in clips])
     tr = np.flatnonzero(split == "training")
+    fit_rows = np.flatnonzero((split == "training") | (split == AUG_SPLIT))
     ids = sorted(set(speaker[tr]))
     fold_of = {s: i % folds for i, s in enumerate(np.random.default_rng(seed).permutation(ids))}
     fold = np.array([fold_of.get(s, -1) for s in speaker])
     oof = np.zeros((len(clips), len(CLASSES)), np.float32)
     unheard = np.zeros(len(clips), bool)
+    dev = np.zeros(len(clips), bool) if dev is None else np.asarray(dev, bool)
     if only_fit is not None:
         k = None if only_fit == "final" else int(only_fit)
-        fit = tr if k is None else tr[(fold[tr] != k) & (word[tr] != NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)])]
+        fit = fit_rows if k is None else fit_rows[(fold[fit_rows] != k)
+                                                  & (word[fit_rows] != NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)])]
         _fit(name, only_fit, np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]), seed, fit_cache)
         return None
     for k in range(folds):
         drop = NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)]
-        fit = tr[(fold[tr] != k) & (word[tr] != drop)]
+        fit = fit_rows[(fold[fit_rows] != k) & (word[fit_rows] != drop)]
         t0 = time.perf_counter()
         mean, std, members = _fit(name, str(k), np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]),
                                   seed, fit_cache)
@@ -197,8 +204,8 @@ def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed
         log(f"  {name} fold {k} (no {drop}): {len(fit)} real rows ({time.perf_counter() - t0:.0f} s)")
     oof[~passed] = 0.0                       # the VAD stopped it: rejected
     oof[~passed, CLASSES.index(SILENCE)] = 1.0
-    mean, std, members = _fit(name, "final", np.concatenate([x[:, tr], ex], 1), np.concatenate([y[tr], ey]),
-                              seed, fit_cache)
+    mean, std, members = _fit(name, "final", np.concatenate([x[:, fit_rows], ex], 1),
+                              np.concatenate([y[fit_rows], ey]), seed, fit_cache)
     va = np.flatnonzero(split == "validation")
     pv = predict(mean, std, members, "mlp", x[0, va])
     pv[~passed[va]] = 0.0
@@ -206,8 +213,12 @@ def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed
     pn = _full(predict(mean, std, members, "mlp", nx) if len(nx) else np.zeros((0, len(CLASSES))), npassed)
     neg = y == CLASSES.index(UNKNOWN)
     pools = [(oof[unheard], passed[unheard]), (pv[neg[va]], passed[va][neg[va]]), (pn, npassed)]
+    in_tr = np.isin(np.arange(len(clips)), tr)
+    dev_other = in_tr & dev & neg & ~unheard      # on/off/... of development speakers no fold head heard
+    if dev_other.any():
+        pools.append((oof[dev_other], passed[dev_other]))
     th = pick_threshold(pools)
-    seen_neg = np.isin(np.arange(len(clips)), tr) & neg & ~unheard
+    seen_neg = in_tr & neg & ~unheard
     res = {"variant": name, "config": dict(zip(("hidden", "epochs", "dropout", "weight_decay", "unknown_weight"),
                                                VARIANTS[name])), "threshold": th,
            "out_of_fold": figures(oof[tr], passed[tr], y[tr], word[tr], th),
@@ -225,10 +236,23 @@ def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed
         trade[f"{t:.2f}"] = {"accuracy": f["accuracy"],
                              "fa_unheard": float((accepted_word(oof[unheard], passed[unheard], t) >= 0).mean())}
     res["out_of_fold_tradeoff"] = trade
+    if dev.any():
+        dtr, dva = tr[dev[tr]], va[dev[va]]
+        res["dev_out_of_fold"] = figures(oof[dtr], passed[dtr], y[dtr], word[dtr], th)
+        res["dev_validation"] = figures(pv[dev[va]], passed[dva], y[dva], word[dva], th)
+        res["n"]["dev_training_clips"], res["n"]["dev_validation_clips"] = int(len(dtr)), int(len(dva))
+        res["n"]["dev_augmented_rows"] = int((split == AUG_SPLIT).sum())
+        for t, row in trade.items():
+            f = figures(oof[dtr], passed[dtr], y[dtr], word[dtr], float(t))
+            row["dev_accuracy"], row["dev_fa_other"] = f["accuracy"], f["fa_other"]
     return res, (mean, std, members)
 
 
-def export(out: Path, mean, std, members, result: dict, clips) -> None:
+DEV_ABOUT = ("; round 9: also the test folder's kws_split.json train speakers (fitted on) and val speakers "
+             "(tuned on), never one of its 29 test speakers")
+
+
+def export(out: Path, mean, std, members, result: dict, clips, with_dev: bool = False) -> None:
     from safetensors.numpy import save_file
 
     from brave_sim.voice.embed import META_FILE, WEIGHTS_FILE
@@ -242,7 +266,8 @@ def export(out: Path, mean, std, members, result: dict, clips) -> None:
     speakers = {s: sorted({c.speaker for c in clips if c.split == s}) for s in ("training", "validation")}
     split = {"about": "speech_train speakers (none is in the test folder): the head was fitted on 'train', "
                       "its threshold chosen on 'val' and out of fold on 'train'; noise: the test folder's "
-                      "_silence_ files by dataset.noise_part (seed 0): train part learned from, val part tuned on",
+                      "_silence_ files by dataset.noise_part (seed 0): train part learned from, val part tuned on"
+                      + (DEV_ABOUT if with_dev else ""),
              "seed": 0, "speakers": {"train": speakers["training"], "val": speakers["validation"]}}
     (out / SPLIT_FILE).write_text(json.dumps(split) + "\n")
     meta = {"classes": CLASSES, "kind": "mlp", "n_heads": len(members), "threshold": result["threshold"],
@@ -250,8 +275,8 @@ def export(out: Path, mean, std, members, result: dict, clips) -> None:
             "embedding": "google/speech_embedding/1 via openwakeword==0.5.1 resources/models/"
                          "{melspectrogram,embedding_model}.onnx",
             "data": "speech_train (Speech Commands training/validation speakers); reserved enrolment words "
-                    f"never read: {sorted(RESERVED)}", "split_file": SPLIT_FILE, "figures": result,
-            "recipe": "python -m research.voice.train_embed_sc",
+                    f"never read: {sorted(RESERVED)}" + (DEV_ABOUT if with_dev else ""), "split_file": SPLIT_FILE,
+            "figures": result, "recipe": "python -m research.voice.train_embed_sc" + (" --with-dev" if with_dev else ""),
             "sha256": {WEIGHTS_FILE: file_sha256(out / WEIGHTS_FILE), SPLIT_FILE: file_sha256(out / SPLIT_FILE)}}
     (out / META_FILE).write_text(json.dumps(meta, indent=1) + "\n")
     for name in (WEIGHTS_FILE, META_FILE, SPLIT_FILE):
@@ -274,6 +299,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=EMBED_SC_DIR)
     p.add_argument("--only-fit", default=None, help="fit one piece (a fold number or 'final') into the cache, then stop")
     p.add_argument("--report", type=Path, default=None, help="write every variant's figures (JSON) here")
+    p.add_argument("--with-dev", type=int, default=None, metavar="N",
+                   help="round 9: add the test folder's non-test speakers (dev_clips) with N augmented copies")
     a = p.parse_args(argv)
     import torch
     torch.set_num_threads(1)
@@ -288,23 +315,38 @@ def main(argv=None) -> int:
         log(f"espeak+noise rows {ex.shape}, noise pool {int(npassed.sum())}/{len(npassed)} passed the VAD")
         return 0
     x, clips, passed = load_features(a.data, a.cache, a.copies, a.shards)
+    dev = np.zeros(len(clips), bool)
+    if a.with_dev is not None:
+        from research.voice.dev_clips import dev_features
+        if a.copies != 1:
+            raise SystemExit("--with-dev needs --copies 1 (the development rows carry their own augmented copies)")
+        dx, dclips, dpassed = dev_features(shared_data_dir() / "speech", SPLIT_PATH, a.cache, a.with_dev, a.seed)
+        x, clips, passed = np.concatenate([x, dx], 1), clips + dclips, np.concatenate([passed, dpassed])
+        dev = np.concatenate([dev, np.ones(len(dclips), bool)])
     y = np.array([CLASSES.index(c.label) for c in clips])
     log(f"features: real {x.shape}, espeak+noise {ex.shape}, noise pool {int(npassed.sum())}/{len(npassed)} passed")
     results = []
     for name in a.variants:
         if a.only_fit is not None:
-            run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache, a.only_fit)
+            run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache, a.only_fit,
+                        dev=dev)
             log(f"{name}: fitted piece {a.only_fit}")
             continue
-        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache)
+        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache,
+                                dev=dev)
         results.append(res)
         o, v = res["out_of_fold"], res["validation"]
         log(f"{name}: threshold {res['threshold']:.2f}; out of fold {o['accuracy']:.1%} right, "
             f"unheard-word FA {res['out_of_fold_unheard_word_fa']:.1%}, heard {res['out_of_fold_heard_word_fa']:.1%}; "
             f"validation {v['accuracy']:.1%} right, FA {v['fa_other']:.1%}; noise pool {res['noise_pool_fa']:.1%}; "
             f"argmax {res['out_of_fold_argmax_accuracy']:.1%}")
+        if dev.any():
+            d, dv = res["dev_out_of_fold"], res["dev_validation"]
+            log(f"  dev speakers: out of fold {d['accuracy']:.1%} right, FA {d['fa_other']:.1%} "
+                f"(off {d.get('fa_off', 0):.1%}, on {d.get('fa_on', 0):.1%}); validation {dv['accuracy']:.1%}, "
+                f"FA {dv['fa_other']:.1%}")
         if name == a.export:
-            export(a.out, *head, res, clips)
+            export(a.out, *head, res, clips, with_dev=a.with_dev is not None)
             log(f"wrote {a.out}")
     if a.report:
         a.report.parent.mkdir(parents=True, exist_ok=True)

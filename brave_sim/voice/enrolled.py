@@ -54,11 +54,42 @@ def per_k(table: dict, k: int):
     return table[str(usable[-1])]
 
 
+def cohort_norm(centroids: np.ndarray, words: list[str], cohort: np.ndarray, cohort_words: np.ndarray,
+                exclude=()) -> tuple[np.ndarray, np.ndarray]:
+    """Per word, the mean and sd of its centroid's cosines to a background cohort of other speech
+    (z-norm): how close speech that is no such word comes to it. The cohort's clips of the word
+    itself and of `exclude` are left out (none at run time: enrolled words are new words)."""
+    mu, sd = np.zeros(len(words)), np.ones(len(words))
+    for j, w in enumerate(words):
+        keep = ~np.isin(cohort_words, [w, *exclude])
+        c = cohort[keep] @ centroids[j]
+        mu[j], sd[j] = float(c.mean()), float(max(c.std(), 1e-3))
+    return mu, sd
+
+
+def leave_one_out(vectors: np.ndarray, labels: np.ndarray, words: list[str]) -> np.ndarray:
+    """Per word, the mean cosine of each enrolment clip to the centroid of its other clips (1 for
+    a word with one clip): how tightly the wearer's takes agree. Dividing by it raises the bar
+    for a tight word (a new take should land close) and lowers it for a spread one."""
+    out = np.ones(len(words))
+    for j, w in enumerate(words):
+        v = vectors[labels == w]
+        if len(v) < 2:
+            continue
+        rest = (v.sum(axis=0)[None] - v)
+        rest /= np.maximum(np.linalg.norm(rest, axis=1, keepdims=True), 1e-9)
+        out[j] = max(float(np.mean(np.sum(v * rest, axis=1))), 1e-3)
+    return out
+
+
 class EnrolledWords:
-    """Nearest centroid over the enrolled words' clips; `decide(windows)` -> (word, score, P)."""
+    """Nearest centroid over the enrolled words' clips; `decide(windows)` -> (word, score, P).
+    With a cohort in the settings (`score: znorm`), a word's score is its cosine z-normalised by
+    cohort_norm, so each word's threshold follows how near other speech comes to it (`cmean`:
+    less the cohort's mean cosine only; `loo`: divided by the word's leave_one_out agreement)."""
 
     def __init__(self, words: list[str], clip_windows: np.ndarray, clip_words: list[str],
-                 settings: dict | None = None):
+                 settings: dict | None = None, cohort_exclude=()):
         self.settings = settings or method_settings()
         self.words = list(words)
         vectors = pooled(clip_windows, self.settings)
@@ -68,12 +99,23 @@ class EnrolledWords:
             raise BraveError("every enrolled word needs at least one clip.")
         c = np.stack([vectors[labels == w].mean(axis=0) for w in self.words])
         self.centroids = c / np.linalg.norm(c, axis=1, keepdims=True)
+        self.mu, self.sd = np.zeros(len(self.words)), np.ones(len(self.words))
+        if self.settings.get("score") in ("znorm", "cmean"):
+            cohort = np.asarray(self.settings["cohort"], np.float32)
+            cohort = cohort / np.maximum(np.linalg.norm(cohort, axis=1, keepdims=True), 1e-9)
+            self.mu, self.sd = cohort_norm(self.centroids, self.words, cohort,
+                                           np.asarray(self.settings["cohort_words"]), cohort_exclude)
+            if self.settings["score"] == "cmean":   # the cohort's mean only: sd from 3-5 words is noisy
+                self.sd = np.ones(len(self.words))
+        if self.settings.get("score") == "loo":
+            self.sd = leave_one_out(vectors, labels, self.words)
         self.thresholds = np.array([per_k(self.settings["threshold_by_k"], self.k[w]) for w in self.words])
         self.calibration = [per_k(self.settings["calibration_by_k"], self.k[w]) for w in self.words]
 
     def scores(self, windows: np.ndarray) -> np.ndarray:
-        """Cosine of one utterance's embedding (windows, 96) to each word's centroid."""
-        return self.centroids @ pooled(windows, self.settings)
+        """Each word's score of one utterance's embedding (windows, 96): the cosine to its centroid
+        (z-normalised when the settings carry a cohort)."""
+        return (self.centroids @ pooled(windows, self.settings) - self.mu) / self.sd
 
     def decide(self, windows: np.ndarray) -> tuple[str | None, float, float]:
         """(word or None under its threshold, cosine, calibrated P(right)) of the nearest word."""

@@ -64,6 +64,10 @@ def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool
     from brave_sim.voice.vad import SileroVAD
 
     h = hashlib.sha1(name.encode())
+    if with_default:
+        from brave_sim.voice.recognizer import DEFAULT_BACKEND
+        if DEFAULT_BACKEND != "fusion-embed":  # the key of the caches made before round 9 stays valid
+            h.update(DEFAULT_BACKEND.encode())
     for label, spk, src in items:
         h.update(f"{label}|{spk}|".encode())
         h.update(src.tobytes() if isinstance(src, np.ndarray) else str(src).encode())
@@ -155,15 +159,52 @@ def logistic_1d(x: np.ndarray, y: np.ndarray, iters: int = 50) -> tuple[float, f
     return float(a), float(b)
 
 
-def export_method(draws: int = 20) -> dict:
+COHORT_PER_WORD = 60
+
+
+def is_cohort_speaker(s: str) -> bool:
+    """Round 9: tuning speakers (even id) split again: id % 4 == 0 give the z-norm cohort."""
+    return int(s, 16) % 4 == 0
+
+
+def cohort_from(ev: dict, per_word: int = COHORT_PER_WORD, seed: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """(pooled unit vectors, words) of up to per_word VAD-passed clips a tuning word from the
+    cohort speakers: the background of other speech the z-norm measures each word against."""
+    from brave_sim.voice.enrolled import pooled
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for w in TUNE_WORDS:
+        idx = np.where((ev["label"] == w) & (ev["length"] > 0)
+                       & np.array([is_cohort_speaker(x) for x in ev["speaker"]]))[0]
+        rows += sorted(rng.permutation(idx)[:per_word].tolist())
+    rows = np.array(rows, int)
+    settings = {"mean": ev["_mean"], "std": ev["_std"]}
+    return pooled(ev["windows"][rows], settings), ev["label"][rows]
+
+
+def export_method(draws: int = 20, score: str = "cosine", write: bool = True) -> dict:
     """Statistics, per-k thresholds (2 % false accepts on the tuning words' other speech and
-    noise) and per-k calibration, all from the tuning words and speakers; written to the package."""
+    noise) and per-k calibration, all from the tuning words and speakers; written to the package.
+    score "znorm" (round 9): cosines z-normalised against a cohort of the tuning words' clips
+    (cohort_from); its enrolment and trial clips are then only of the other tuning speakers, and
+    a draw's left-out word is left out of the cohort too, as the measured new words are at run time.
+    score "cosine-split": the plain rule on those same speakers (the fair comparison)."""
     from brave_sim.voice.enrolled import METHOD_FILE, EnrolledWords
 
     ev, noise = tune_evidence()
     ok = ev["length"] > 0
     flat = ev["windows"][ok].reshape(-1, 96)
     settings = {"mean": flat.mean(0).astype(np.float32), "std": flat.std(0).astype(np.float32)}
+    if score == "loo":
+        settings["score"] = "loo"
+    if score in ("znorm", "cmean", "cosine-split"):
+        ev["_mean"], ev["_std"] = settings["mean"], settings["std"]
+        cohort, cohort_words = cohort_from(ev)
+        ok = ok & ~np.array([is_cohort_speaker(x) for x in ev["speaker"]])
+        ev = {**ev, "length": np.where(ok, ev["length"], 0)}   # cohort speakers: never enrolled or tried
+        if score != "cosine-split":
+            settings.update(score=score, cohort=cohort, cohort_words=cohort_words)
     rng = np.random.default_rng(16)
     threshold_by_k, calibration_by_k, tuning = {}, {}, {}
     for k in KS:
@@ -173,7 +214,8 @@ def export_method(draws: int = 20) -> dict:
             enrolled = [w for w in TUNE_WORDS if w != out]
             picked, used = draw_enrolment(ev, enrolled, k, rng)
             m = EnrolledWords(enrolled, ev["windows"][picked], list(ev["label"][picked]),
-                              {**settings, "threshold_by_k": {"1": -1.0}, "calibration_by_k": {"1": [1.0, 0.0]}})
+                              {**settings, "threshold_by_k": {"1": -1e9}, "calibration_by_k": {"1": [1.0, 0.0]}},
+                              cohort_exclude=(out,))
             test = np.where(ok & ~np.isin(ev["speaker"], list(used)))[0]
             for i in test:
                 s = m.scores(ev["windows"][i])
@@ -203,8 +245,19 @@ def export_method(draws: int = 20) -> dict:
             "target_false_accepts": TARGET_FA, "draws": draws,
             "mean": [round(float(v), 6) for v in settings["mean"]], "std": [round(float(v), 6) for v in settings["std"]],
             "threshold_by_k": threshold_by_k, "calibration_by_k": calibration_by_k, "tuning": tuning}
-    METHOD_FILE.write_text(json.dumps(meta, indent=1) + "\n")
-    print(f"wrote {METHOD_FILE}")
+    if score == "loo":
+        meta.update(score="loo", command=meta["command"] + " --score loo",
+                    method=meta["method"] + "; divided by the word's leave-one-out agreement (round 9)")
+    if score in ("znorm", "cmean"):
+        meta["method"] += f"; {score}-normalised per word against a cohort of other speech (round 9)"
+        meta["tuned_on"] += (f"; cohort: {COHORT_PER_WORD} clips a word of speaker ids % 4 == 0, "
+                             "enrolment and trials of ids % 4 == 2 only")
+        meta["command"] += f" --score {score}"
+        meta.update(score=score, cohort_words=[str(w) for w in settings["cohort_words"]],
+                    cohort=[[round(float(v), 4) for v in row] for row in settings["cohort"]])
+    if write:
+        METHOD_FILE.write_text(json.dumps(meta, indent=1) + "\n")
+        print(f"wrote {METHOD_FILE}")
     return meta
 
 
@@ -383,9 +436,13 @@ def main() -> None:
     ap.add_argument("--measure", action="store_true")
     ap.add_argument("--espeak", action="store_true")
     ap.add_argument("--draws", type=int, default=10)
+    ap.add_argument("--score", default="cosine", choices=("cosine", "cosine-split", "znorm", "cmean", "loo"),
+                    help="the tuning's score rule (round 9: znorm / cmean against a cohort; cosine-split: the plain "
+                         "rule on the same speakers, for the comparison)")
+    ap.add_argument("--dry-run", action="store_true", help="with --export-method: print the tuning, write nothing")
     args = ap.parse_args()
     if args.export_method:
-        export_method()
+        export_method(score=args.score, write=not args.dry_run)
     if args.measure:
         measure(args.draws)
     if args.espeak:

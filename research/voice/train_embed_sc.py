@@ -49,6 +49,8 @@ VARIANTS = {  # name: (hidden, epochs, dropout, weight_decay, unknown_weight); b
     "small": (128, 8, 0.3, 1e-2, 8.0),
     "long": (256, 30, 0.5, 1e-2, 8.0),     # base was under-trained (softmax under 0.8 for most right words)
     "wide_long": (512, 30, 0.5, 1e-2, 8.0),
+    "wide_long_uw16": (512, 30, 0.5, 1e-2, 16.0),   # round 9: other speech costs twice as much again
+    "wider_long": (1024, 30, 0.5, 1e-2, 8.0),       # round 9: a wider head for the mixed data
 }
 BATCH = 256
 

@@ -112,3 +112,35 @@ def test_out_of_fold_run_and_export_on_separable_embeddings(tmp_path, monkeypatc
     (tmp_path / "model" / rec.SPLIT_FILE).write_text("{}")
     with pytest.raises(BraveError, match="hash"):
         EmbedHead(tmp_path / "model")
+
+
+def test_development_rows_add_a_pool_and_augmented_rows_are_never_scored(tmp_path, monkeypatch):
+    """Round 9: rows marked dev get their own out-of-fold and validation figures and pool; rows of
+    split AUG_SPLIT are fitted on but counted nowhere."""
+    from research.voice import train_embed_sc as rec
+    from research.voice.dev_clips import AUG_SPLIT
+
+    monkeypatch.setitem(rec.VARIANTS, "tiny", (32, 40, 0.0, 1e-2, 2.0))
+    rng = np.random.default_rng(1)
+    centres = {c: rng.normal(0, 1, (9, 96)) for c in CLASSES}
+    clips, x, y, dev = [], [], [], []
+    for i in range(200):
+        label = ("up", "down", UNKNOWN, UNKNOWN)[i % 4]
+        is_dev = i >= 120
+        word = ("off" if is_dev else ("bed", "cat")[(i // 4) % 2]) if label == UNKNOWN else label
+        split = AUG_SPLIT if i >= 180 else ("validation" if i % 5 == 0 else "training")
+        clips.append(TrainClip(tmp_path / f"{i}.wav", label, word, f"{i % 50:08x}", split))
+        x.append(centres[label] * 3 + rng.normal(0, 1, (9, 96)))
+        y.append(CLASSES.index(label))
+        dev.append(is_dev)
+    x, y = np.asarray(x, np.float16)[None], np.asarray(y)
+    ex = np.asarray([centres[SILENCE] * 3 + rng.normal(0, 1, (9, 96)) for _ in range(20)], np.float16)[None]
+    ey = np.full(20, CLASSES.index(SILENCE))
+    nx = np.asarray([centres[SILENCE] * 3 + rng.normal(0, 1, (9, 96)) for _ in range(5)], np.float32)
+    res, _ = rec.run_variant("tiny", x, y, clips, np.ones(200, bool), ex, ey, nx, np.ones(5, bool), 2, 0,
+                             lambda m: None, dev=np.array(dev))
+    n_dev_tr = sum(d and c.split == "training" for d, c in zip(dev, clips))
+    assert res["n"]["dev_training_clips"] == n_dev_tr and res["n"]["dev_augmented_rows"] == 20
+    assert res["n"]["training_clips"] == sum(c.split == "training" for c in clips)
+    assert res["dev_out_of_fold"]["accuracy"] > 0.9 and res["dev_out_of_fold"]["fa_off"] <= 0.05
+    assert "fa_off" in res["dev_validation"]

@@ -183,7 +183,7 @@ def cohort_from(ev: dict, per_word: int = COHORT_PER_WORD, seed: int = 9) -> tup
     return pooled(ev["windows"][rows], settings), ev["label"][rows]
 
 
-def export_method(draws: int = 20, score: str = "cosine", write: bool = True) -> dict:
+def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = True) -> dict:
     """Statistics, per-k thresholds (2 % false accepts on the tuning words' other speech and
     noise) and per-k calibration, all from the tuning words and speakers; written to the package.
     score "znorm" (round 9): cosines z-normalised against a cohort of the tuning words' clips
@@ -256,8 +256,10 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool = True) ->
         meta.update(score=score, cohort_words=[str(w) for w in settings["cohort_words"]],
                     cohort=[[round(float(v), 4) for v in row] for row in settings["cohort"]])
     if write:
-        METHOD_FILE.write_text(json.dumps(meta, indent=1) + "\n")
-        print(f"wrote {METHOD_FILE}")
+        path = write if isinstance(write, Path) else METHOD_FILE
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(meta, indent=1) + "\n")
+        print(f"wrote {path}")
     return meta
 
 
@@ -271,6 +273,15 @@ def measure_evidence() -> tuple[dict, dict]:
     return evidence(items, "measure", with_default=True), evidence(noise_items("val"), "measure_noise", True)
 
 
+#: round 9: the method file a measurement reads (None: the shipped enrol_method.json)
+METHOD_PATH: Path | None = None
+
+
+def _enrolled(words, windows, labels):
+    from brave_sim.voice.enrolled import EnrolledWords, method_settings
+    return EnrolledWords(words, windows, labels, method_settings(METHOD_PATH) if METHOD_PATH else None)
+
+
 def summary(values) -> dict:
     v = np.asarray(values, float)
     return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
@@ -281,13 +292,11 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stric
     """The enrolment module alone: happy + 2 of cat/left/right/stop/go enrolled; the other three
     and the rare words are other speech; noise from the validation pool. `stricter` raises every
     threshold (for the operating curve only, read on this data: not a tuned setting)."""
-    from brave_sim.voice.enrolled import EnrolledWords
-
     acc, acc_happy, fa_speech, fa_noise = [], [], [], []
     for _ in range(draws):
         enrolled = ["happy"] + list(rng.choice(NEW_WORDS[1:], 2, replace=False))
         picked, used = draw_enrolment(ev, enrolled, k, rng)
-        m = EnrolledWords(enrolled, ev["windows"][picked], list(ev["label"][picked]))
+        m = _enrolled(enrolled, ev["windows"][picked], list(ev["label"][picked]))
         m.thresholds = m.thresholds + stricter
         keep = ~np.isin(ev["speaker"], list(used))
         right = []
@@ -311,7 +320,7 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stric
 def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) -> dict:
     """The shipped path: happy enrolled (meaning `open`, any meaning does) beside the default
     back-end, routed by enrolled.route; built-in words, cat and the rare words, noise."""
-    from brave_sim.voice.enrolled import EnrolledWords, route
+    from brave_sim.voice.enrolled import route
 
     def routed(m, e, idx):
         got_e, _, p_e = decisions(m, e, idx)
@@ -322,7 +331,7 @@ def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) ->
            "false_accepts_speech_without": [], "false_accepts_noise": [], "false_accepts_noise_without": []}
     for _ in range(draws):
         picked, used = draw_enrolment(ev, ["happy"], k, rng)
-        m = EnrolledWords(["happy"], ev["windows"][picked], ["happy"] * len(picked))
+        m = _enrolled(["happy"], ev["windows"][picked], ["happy"] * len(picked))
         keep = ~np.isin(ev["speaker"], list(used))
         idx = rng.permutation(np.where(keep & (ev["label"] == "happy"))[0])[:test_cap]
         res["right_happy"].append(np.mean([g == "happy" for g in routed(m, ev, idx)]))
@@ -342,12 +351,10 @@ def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) ->
 
 def confusions(ev, k: int, draws: int, rng, top: int = 10) -> dict:
     """Which other word is accepted as which enrolled word (happy alone, k clips): where it fails."""
-    from brave_sim.voice.enrolled import EnrolledWords
-
     hits, totals = {}, {}
     for _ in range(draws):
         picked, used = draw_enrolment(ev, ["happy"], k, rng)
-        m = EnrolledWords(["happy"], ev["windows"][picked], ["happy"] * len(picked))
+        m = _enrolled(["happy"], ev["windows"][picked], ["happy"] * len(picked))
         idx = np.where(~np.isin(ev["speaker"], list(used)) & (ev["label"] != "happy"))[0]
         got, _, _ = decisions(m, ev, idx)
         for label, g in zip(ev["label"][idx], got):
@@ -359,10 +366,12 @@ def confusions(ev, k: int, draws: int, rng, top: int = 10) -> dict:
     return dict(sorted(rates.items(), key=lambda kv: -kv[1])[:top]) | {"_clips": {w: totals[w] // draws for w in rates}}
 
 
-def measure(draws: int = 10) -> dict:
+def measure(draws: int = 10, out_dir: Path = OUT) -> dict:
     ev, noise = measure_evidence()
     rng = np.random.default_rng(2026)
-    out = {"command": "python -m research.voice.enrol_eval --measure", "draws": draws,
+    command = "python -m research.voice.enrol_eval --measure" + (
+        f" --method {METHOD_PATH} --out {out_dir}" if METHOD_PATH else "")
+    out = {"command": command, "draws": draws, "method_file": str(METHOD_PATH or "brave_sim/voice/enrol_method.json"),
            "data": "speech_train (no test-set speaker); noise: validation noise pool of ../shared/data/speech",
            "clips": {w: int((ev["label"] == w).sum()) for w in sorted(set(ev["label"]))},
            "noise_segments": int(len(noise["label"])), "alone": {}, "combined": {}}
@@ -393,9 +402,9 @@ def measure(draws: int = 10) -> dict:
         idx = np.where((ev["label"] == w) & (ev["length"] > 0))[0]
         rare[w] = {"clips": int(len(idx)), "speakers": int(len(set(ev["speaker"][idx])))}
     out["rare_words"] = rare
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "enrol_eval.json").write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {OUT / 'enrol_eval.json'}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "enrol_eval.json").write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {out_dir / 'enrol_eval.json'}")
     return out
 
 
@@ -440,11 +449,16 @@ def main() -> None:
                     help="the tuning's score rule (round 9: znorm / cmean against a cohort; cosine-split: the plain "
                          "rule on the same speakers, for the comparison)")
     ap.add_argument("--dry-run", action="store_true", help="with --export-method: print the tuning, write nothing")
+    ap.add_argument("--method", type=Path, default=None,
+                    help="--export-method: write the method here instead of the package; --measure: read it from here")
+    ap.add_argument("--out", type=Path, default=OUT, help="--measure: the results folder")
     args = ap.parse_args()
+    global METHOD_PATH
     if args.export_method:
-        export_method(score=args.score, write=not args.dry_run)
+        export_method(score=args.score, write=False if args.dry_run else (args.method or True))
     if args.measure:
-        measure(args.draws)
+        METHOD_PATH = args.method
+        measure(args.draws, args.out)
     if args.espeak:
         espeak_smoke()
 

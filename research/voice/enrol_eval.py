@@ -4,6 +4,9 @@ Run from the repository root (each step caches clip evidence in /tmp/brave_enrol
   python -m research.voice.enrol_eval --export-method     # tune on TUNE_WORDS, write enrol_method.json
   python -m research.voice.enrol_eval --measure           # the figures in docs/results/voice/enrolment
   python -m research.voice.enrol_eval --espeak            # smoke test on espeak-ng voices (not a measure)
+  python -m research.voice.enrol_eval --export-method --dry-run --score loo      # round 9: another score
+  python -m research.voice.enrol_eval --export-method --score loo --method F     # rule, written to F,
+  python -m research.voice.enrol_eval --measure --method F --out DIR             # measured from F
 
 Data (all ../shared/data/speech_train, no test-set speaker; the test set ../shared/data/speech is
 never read, except its validation/train noise files, as research/voice/noise_pool.py):

@@ -2,6 +2,9 @@
 
     python -m research.voice.sc_features --copy K --shard S --shards 2   # first: the cached embeddings
     python -m research.voice.train_embed_sc [--copies 3] [--variants base ...] [--export base]
+    python -m research.voice.dev_clips --aug 3          # round 9 (embed-sc-dev): the test folder's
+    python -m research.voice.train_embed_sc --with-dev 3 --variants wide_long_uw16 \
+        --export wide_long_uw16 --out brave_sim/voice/models/embed_sc_dev   # non-test speakers too
 
 The head is train_embed's (an MLP over Google's speech embedding, 18 words + `_unknown_` +
 `_silence_`), fitted on the Speech Commands TRAINING speakers of speech_train (sc_clips: 8 real

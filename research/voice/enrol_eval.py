@@ -4,6 +4,9 @@ Run from the repository root (each step caches clip evidence in /tmp/brave_enrol
   python -m research.voice.enrol_eval --export-method     # tune on TUNE_WORDS, write enrol_method.json
   python -m research.voice.enrol_eval --measure           # the figures in docs/results/voice/enrolment
   python -m research.voice.enrol_eval --espeak            # smoke test on espeak-ng voices (not a measure)
+  python -m research.voice.enrol_eval --export-method --dry-run --score loo      # round 9: another score
+  python -m research.voice.enrol_eval --export-method --score loo --method F     # rule, written to F,
+  python -m research.voice.enrol_eval --measure --method F --out DIR             # measured from F
 
 Data (all ../shared/data/speech_train, no test-set speaker; the test set ../shared/data/speech is
 never read, except its validation/train noise files, as research/voice/noise_pool.py):
@@ -64,6 +67,10 @@ def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool
     from brave_sim.voice.vad import SileroVAD
 
     h = hashlib.sha1(name.encode())
+    if with_default:
+        from brave_sim.voice.recognizer import DEFAULT_BACKEND
+        if DEFAULT_BACKEND != "fusion-embed":  # the key of the caches made before round 9 stays valid
+            h.update(DEFAULT_BACKEND.encode())
     for label, spk, src in items:
         h.update(f"{label}|{spk}|".encode())
         h.update(src.tobytes() if isinstance(src, np.ndarray) else str(src).encode())
@@ -155,15 +162,52 @@ def logistic_1d(x: np.ndarray, y: np.ndarray, iters: int = 50) -> tuple[float, f
     return float(a), float(b)
 
 
-def export_method(draws: int = 20) -> dict:
+COHORT_PER_WORD = 60
+
+
+def is_cohort_speaker(s: str) -> bool:
+    """Round 9: tuning speakers (even id) split again: id % 4 == 0 give the z-norm cohort."""
+    return int(s, 16) % 4 == 0
+
+
+def cohort_from(ev: dict, per_word: int = COHORT_PER_WORD, seed: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """(pooled unit vectors, words) of up to per_word VAD-passed clips a tuning word from the
+    cohort speakers: the background of other speech the z-norm measures each word against."""
+    from brave_sim.voice.enrolled import pooled
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for w in TUNE_WORDS:
+        idx = np.where((ev["label"] == w) & (ev["length"] > 0)
+                       & np.array([is_cohort_speaker(x) for x in ev["speaker"]]))[0]
+        rows += sorted(rng.permutation(idx)[:per_word].tolist())
+    rows = np.array(rows, int)
+    settings = {"mean": ev["_mean"], "std": ev["_std"]}
+    return pooled(ev["windows"][rows], settings), ev["label"][rows]
+
+
+def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = True) -> dict:
     """Statistics, per-k thresholds (2 % false accepts on the tuning words' other speech and
-    noise) and per-k calibration, all from the tuning words and speakers; written to the package."""
+    noise) and per-k calibration, all from the tuning words and speakers; written to the package.
+    score "znorm" (round 9): cosines z-normalised against a cohort of the tuning words' clips
+    (cohort_from); its enrolment and trial clips are then only of the other tuning speakers, and
+    a draw's left-out word is left out of the cohort too, as the measured new words are at run time.
+    score "cosine-split": the plain rule on those same speakers (the fair comparison)."""
     from brave_sim.voice.enrolled import METHOD_FILE, EnrolledWords
 
     ev, noise = tune_evidence()
     ok = ev["length"] > 0
     flat = ev["windows"][ok].reshape(-1, 96)
     settings = {"mean": flat.mean(0).astype(np.float32), "std": flat.std(0).astype(np.float32)}
+    if score == "loo":
+        settings["score"] = "loo"
+    if score in ("znorm", "cmean", "cosine-split"):
+        ev["_mean"], ev["_std"] = settings["mean"], settings["std"]
+        cohort, cohort_words = cohort_from(ev)
+        ok = ok & ~np.array([is_cohort_speaker(x) for x in ev["speaker"]])
+        ev = {**ev, "length": np.where(ok, ev["length"], 0)}   # cohort speakers: never enrolled or tried
+        if score != "cosine-split":
+            settings.update(score=score, cohort=cohort, cohort_words=cohort_words)
     rng = np.random.default_rng(16)
     threshold_by_k, calibration_by_k, tuning = {}, {}, {}
     for k in KS:
@@ -173,7 +217,8 @@ def export_method(draws: int = 20) -> dict:
             enrolled = [w for w in TUNE_WORDS if w != out]
             picked, used = draw_enrolment(ev, enrolled, k, rng)
             m = EnrolledWords(enrolled, ev["windows"][picked], list(ev["label"][picked]),
-                              {**settings, "threshold_by_k": {"1": -1.0}, "calibration_by_k": {"1": [1.0, 0.0]}})
+                              {**settings, "threshold_by_k": {"1": -1e9}, "calibration_by_k": {"1": [1.0, 0.0]}},
+                              cohort_exclude=(out,))
             test = np.where(ok & ~np.isin(ev["speaker"], list(used)))[0]
             for i in test:
                 s = m.scores(ev["windows"][i])
@@ -203,8 +248,21 @@ def export_method(draws: int = 20) -> dict:
             "target_false_accepts": TARGET_FA, "draws": draws,
             "mean": [round(float(v), 6) for v in settings["mean"]], "std": [round(float(v), 6) for v in settings["std"]],
             "threshold_by_k": threshold_by_k, "calibration_by_k": calibration_by_k, "tuning": tuning}
-    METHOD_FILE.write_text(json.dumps(meta, indent=1) + "\n")
-    print(f"wrote {METHOD_FILE}")
+    if score == "loo":
+        meta.update(score="loo", command=meta["command"] + " --score loo",
+                    method=meta["method"] + "; divided by the word's leave-one-out agreement (round 9)")
+    if score in ("znorm", "cmean"):
+        meta["method"] += f"; {score}-normalised per word against a cohort of other speech (round 9)"
+        meta["tuned_on"] += (f"; cohort: {COHORT_PER_WORD} clips a word of speaker ids % 4 == 0, "
+                             "enrolment and trials of ids % 4 == 2 only")
+        meta["command"] += f" --score {score}"
+        meta.update(score=score, cohort_words=[str(w) for w in settings["cohort_words"]],
+                    cohort=[[round(float(v), 4) for v in row] for row in settings["cohort"]])
+    if write:
+        path = write if isinstance(write, Path) else METHOD_FILE
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(meta, indent=1) + "\n")
+        print(f"wrote {path}")
     return meta
 
 
@@ -218,6 +276,15 @@ def measure_evidence() -> tuple[dict, dict]:
     return evidence(items, "measure", with_default=True), evidence(noise_items("val"), "measure_noise", True)
 
 
+#: round 9: the method file a measurement reads (None: the shipped enrol_method.json)
+METHOD_PATH: Path | None = None
+
+
+def _enrolled(words, windows, labels):
+    from brave_sim.voice.enrolled import EnrolledWords, method_settings
+    return EnrolledWords(words, windows, labels, method_settings(METHOD_PATH) if METHOD_PATH else None)
+
+
 def summary(values) -> dict:
     v = np.asarray(values, float)
     return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
@@ -228,13 +295,11 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stric
     """The enrolment module alone: happy + 2 of cat/left/right/stop/go enrolled; the other three
     and the rare words are other speech; noise from the validation pool. `stricter` raises every
     threshold (for the operating curve only, read on this data: not a tuned setting)."""
-    from brave_sim.voice.enrolled import EnrolledWords
-
     acc, acc_happy, fa_speech, fa_noise = [], [], [], []
     for _ in range(draws):
         enrolled = ["happy"] + list(rng.choice(NEW_WORDS[1:], 2, replace=False))
         picked, used = draw_enrolment(ev, enrolled, k, rng)
-        m = EnrolledWords(enrolled, ev["windows"][picked], list(ev["label"][picked]))
+        m = _enrolled(enrolled, ev["windows"][picked], list(ev["label"][picked]))
         m.thresholds = m.thresholds + stricter
         keep = ~np.isin(ev["speaker"], list(used))
         right = []
@@ -258,7 +323,7 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stric
 def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) -> dict:
     """The shipped path: happy enrolled (meaning `open`, any meaning does) beside the default
     back-end, routed by enrolled.route; built-in words, cat and the rare words, noise."""
-    from brave_sim.voice.enrolled import EnrolledWords, route
+    from brave_sim.voice.enrolled import route
 
     def routed(m, e, idx):
         got_e, _, p_e = decisions(m, e, idx)
@@ -269,7 +334,7 @@ def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) ->
            "false_accepts_speech_without": [], "false_accepts_noise": [], "false_accepts_noise_without": []}
     for _ in range(draws):
         picked, used = draw_enrolment(ev, ["happy"], k, rng)
-        m = EnrolledWords(["happy"], ev["windows"][picked], ["happy"] * len(picked))
+        m = _enrolled(["happy"], ev["windows"][picked], ["happy"] * len(picked))
         keep = ~np.isin(ev["speaker"], list(used))
         idx = rng.permutation(np.where(keep & (ev["label"] == "happy"))[0])[:test_cap]
         res["right_happy"].append(np.mean([g == "happy" for g in routed(m, ev, idx)]))
@@ -289,12 +354,10 @@ def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) ->
 
 def confusions(ev, k: int, draws: int, rng, top: int = 10) -> dict:
     """Which other word is accepted as which enrolled word (happy alone, k clips): where it fails."""
-    from brave_sim.voice.enrolled import EnrolledWords
-
     hits, totals = {}, {}
     for _ in range(draws):
         picked, used = draw_enrolment(ev, ["happy"], k, rng)
-        m = EnrolledWords(["happy"], ev["windows"][picked], ["happy"] * len(picked))
+        m = _enrolled(["happy"], ev["windows"][picked], ["happy"] * len(picked))
         idx = np.where(~np.isin(ev["speaker"], list(used)) & (ev["label"] != "happy"))[0]
         got, _, _ = decisions(m, ev, idx)
         for label, g in zip(ev["label"][idx], got):
@@ -306,10 +369,12 @@ def confusions(ev, k: int, draws: int, rng, top: int = 10) -> dict:
     return dict(sorted(rates.items(), key=lambda kv: -kv[1])[:top]) | {"_clips": {w: totals[w] // draws for w in rates}}
 
 
-def measure(draws: int = 10) -> dict:
+def measure(draws: int = 10, out_dir: Path = OUT) -> dict:
     ev, noise = measure_evidence()
     rng = np.random.default_rng(2026)
-    out = {"command": "python -m research.voice.enrol_eval --measure", "draws": draws,
+    command = "python -m research.voice.enrol_eval --measure" + (
+        f" --method {METHOD_PATH} --out {out_dir}" if METHOD_PATH else "")
+    out = {"command": command, "draws": draws, "method_file": str(METHOD_PATH or "brave_sim/voice/enrol_method.json"),
            "data": "speech_train (no test-set speaker); noise: validation noise pool of ../shared/data/speech",
            "clips": {w: int((ev["label"] == w).sum()) for w in sorted(set(ev["label"]))},
            "noise_segments": int(len(noise["label"])), "alone": {}, "combined": {}}
@@ -340,9 +405,9 @@ def measure(draws: int = 10) -> dict:
         idx = np.where((ev["label"] == w) & (ev["length"] > 0))[0]
         rare[w] = {"clips": int(len(idx)), "speakers": int(len(set(ev["speaker"][idx])))}
     out["rare_words"] = rare
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "enrol_eval.json").write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {OUT / 'enrol_eval.json'}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "enrol_eval.json").write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {out_dir / 'enrol_eval.json'}")
     return out
 
 
@@ -383,11 +448,20 @@ def main() -> None:
     ap.add_argument("--measure", action="store_true")
     ap.add_argument("--espeak", action="store_true")
     ap.add_argument("--draws", type=int, default=10)
+    ap.add_argument("--score", default="cosine", choices=("cosine", "cosine-split", "znorm", "cmean", "loo"),
+                    help="the tuning's score rule (round 9: znorm / cmean against a cohort; cosine-split: the plain "
+                         "rule on the same speakers, for the comparison)")
+    ap.add_argument("--dry-run", action="store_true", help="with --export-method: print the tuning, write nothing")
+    ap.add_argument("--method", type=Path, default=None,
+                    help="--export-method: write the method here instead of the package; --measure: read it from here")
+    ap.add_argument("--out", type=Path, default=OUT, help="--measure: the results folder")
     args = ap.parse_args()
+    global METHOD_PATH
     if args.export_method:
-        export_method()
+        export_method(score=args.score, write=False if args.dry_run else (args.method or True))
     if args.measure:
-        measure(args.draws)
+        METHOD_PATH = args.method
+        measure(args.draws, args.out)
     if args.espeak:
         espeak_smoke()
 

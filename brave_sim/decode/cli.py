@@ -212,13 +212,15 @@ def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
 def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float = 4.0,
                        rest_s: float = 2.0, subject: int = 0, classes=("left", "right", "idle"),
                        log=print, cohort_seed: int | None = None, progress=None,
-                       observers=()):
+                       observers=None, wall_clock: bool = False):
     """Run a cue-based session on the source `spec`; return it as an annotated MNE Raw (volts).
 
-    An intent-driven source (synthetic) is told each cue and runs on simulated time; any other
-    source (LSL, BrainFlow, replay) runs on wall time while the cues are printed for the user.
-    `progress` (brave_sim.progress, None: silent) counts the cues. `observers`
-    (brave_sim.session.observers.CalibrationObserver) see the schedule, every chunk and cue.
+    An intent-driven source (synthetic) is told each cue and runs on simulated time, or on wall
+    time with `wall_clock` (so a person or a browser can follow its cues); any other source (LSL,
+    BrainFlow, replay) runs on wall time. `progress` (brave_sim.progress, None: silent) counts
+    the cues. `observers` (brave_sim.session.observers.CalibrationObserver) see the schedule,
+    every chunk and cue; None: the cues printed through `log` on wall time (TerminalCues), none
+    on simulated time.
     """
     import mne
 
@@ -229,10 +231,15 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
 
     if n_trials < 2:
         raise BraveError("--trials must be at least 2 per class.")
-    simulated = spec.strip().lower().startswith("synthetic")
+    synthetic = spec.strip().lower().startswith("synthetic")
+    simulated = synthetic and not wall_clock
     clock = SimClock() if simulated else WallClock()
+    if observers is None:
+        from brave_sim.session.markers import TerminalCues
+
+        observers = [] if simulated else [TerminalCues(log)]
     options = {}
-    if simulated and cohort_seed is not None:
+    if synthetic and cohort_seed is not None:
         from brave_sim.eeg.synthetic import cohort_member
 
         options["params"] = cohort_member(subject, cohort_seed)
@@ -258,14 +265,10 @@ def record_calibration(spec: str, n_trials: int, seed: int = 0, trial_s: float =
             notify(observers, "on_cue", clock.now(), label, trial_s)
             if driven:
                 source.set_intent(label)
-            if not simulated:
-                log(f"cue: imagine {label}")
             _run_until(clock, source, t_start + onset + trial_s, chunks, stamps, simulated, observers)
             if driven:
                 source.set_intent("idle")
             notify(observers, "on_rest", clock.now())
-            if not simulated:
-                log("cue: rest")
         task.advance(description="recording")
         task.close()
     finally:

@@ -10,6 +10,7 @@ import numpy as np
 from brave_sim.decode.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, MEMBER_NAMES
 from brave_sim.errors import BraveError
 from brave_sim.progress import Progress, add_quiet_flag, tasks_of
+from brave_sim.session.cues import CUE_KINDS, calibration_cues, default_cues, needs_wall_clock
 from brave_sim.session.observers import notify
 
 MEMBERS_HELP = (f"comma-separated subset of {','.join(BUNDLED_MEMBERS)} (default: "
@@ -152,18 +153,30 @@ def cmd_calibrate(args) -> int:
     if args.from_bundle:
         return _calibrate_from(args)
     settings = _settings(args)
-    with Progress("brave calibrate", quiet=args.quiet) as progress:
+    cues, wall = _cues(args)
+    with Progress("brave calibrate", quiet=args.quiet) as progress, \
+            calibration_cues(cues, args.markers, port=args.cue_port) as observers:
         raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
                                  rest_s=args.rest_s, subject=args.subject,
-                                 cohort_seed=args.cohort_seed, progress=progress)
+                                 cohort_seed=args.cohort_seed, progress=progress,
+                                 observers=observers, wall_clock=wall)
         train_bundle([raw], {"left": "left", "right": "right", "idle": "idle"}, args.out, settings,
                      metadata={"data": {"kind": "calibration session", "source": args.source,
                                         "trials_per_class": args.trials, "subject": args.subject,
                                         "cohort_seed": args.cohort_seed, "seed": args.seed}},
                      progress=progress)
         if args.rest_false is not None:
-            set_operating_point(args, Path(args.out), progress=progress)
+            set_operating_point(args, Path(args.out), progress=progress, observers=observers,
+                                wall_clock=wall)
     return 0
+
+
+def _cues(args) -> tuple[str, bool]:
+    """--cues (default: terminal on wall-clock sources, none on the simulated one) and whether
+    a synthetic source must then run on the wall clock."""
+    args.cues = getattr(args, "cues", None) or default_cues(args.source)
+    args.markers, args.cue_port = getattr(args, "markers", False), getattr(args, "cue_port", 0)
+    return args.cues, needs_wall_clock(args.cues, args.markers)
 
 
 def _calibrate_from(args) -> int:
@@ -172,24 +185,30 @@ def _calibrate_from(args) -> int:
 
     manifest = _check_from(args)
     classes = tuple(manifest["classes"])
-    with Progress("brave calibrate", quiet=args.quiet) as progress:
+    cues, wall = _cues(args)
+    with Progress("brave calibrate", quiet=args.quiet) as progress, \
+            calibration_cues(cues, args.markers, port=args.cue_port) as observers:
         raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
                                  rest_s=args.rest_s, subject=args.subject, classes=classes,
-                                 cohort_seed=args.cohort_seed, progress=progress)
+                                 cohort_seed=args.cohort_seed, progress=progress,
+                                 observers=observers, wall_clock=wall)
         adapt_bundle(args.from_bundle, [raw], {c: c for c in classes}, args.out, args.adapt,
                      metadata={"data": {"kind": "calibration session", "source": args.source,
                                         "trials_per_class": args.trials, "subject": args.subject,
                                         "cohort_seed": args.cohort_seed, "seed": args.seed}},
                      log=(lambda m: None) if args.quiet else print)
         if args.rest_false is not None:
-            set_operating_point(args, Path(args.out), progress=progress)
+            set_operating_point(args, Path(args.out), progress=progress, observers=observers,
+                                wall_clock=wall)
     return 0
 
 
-def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
+def set_operating_point(args, bundle: Path, log=print, progress=None, observers=None,
+                        wall_clock: bool = False) -> dict:
     """A second cue-based session, not trained on, streamed through the new bundle as the loop
     does; the lowest threshold whose false movements at rest stay within --rest-false goes into
-    the bundle's manifest (brave_sim.decode.operating_point)."""
+    the bundle's manifest (brave_sim.decode.operating_point). `observers`, `wall_clock`: as
+    record_calibration's (the same cue display and markers as the first session)."""
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.decode.operating_point import stream_session, tradeoff, write_operating_point
 
@@ -199,7 +218,8 @@ def set_operating_point(args, bundle: Path, log=print, progress=None) -> dict:
                                  cohort_seed=(args.cohort_seed if args.cohort_seed is not None
                                               else args.seed)
                                  if args.source.strip().lower().startswith("synthetic") else None,
-                                 log=log, progress=progress)
+                                 log=log, progress=progress, observers=observers,
+                                 wall_clock=wall_clock)
     rows = tradeoff(stream_session(OnlineDecoder.from_bundle(bundle), session))
     pick = write_operating_point(bundle, rows, args.rest_false, source=args.source,
                                  trials_per_class=args.operating_trials, session_seed=args.seed + 1)
@@ -340,5 +360,13 @@ def register(subparsers) -> None:
     c.add_argument("--cohort-seed", type=int, default=None,
                    help="synthetic cohort the subject belongs to (default: --seed), e.g. 7 for "
                         "the study's cohort; --seed then seeds only the session")
+    c.add_argument("--cues", choices=CUE_KINDS, default=None,
+                   help="how the cues are shown: a local web page (fixation, arrows, countdown, "
+                        "tone), terminal lines, or none (default: terminal, none for the "
+                        "simulated synthetic source; web or terminal run it on the wall clock)")
+    c.add_argument("--cue-port", type=int, default=0, help="with --cues web: the page's port (0: any free)")
+    c.add_argument("--markers", action="store_true",
+                   help="also send the cues as an LSL marker stream 'brave-cues' for LabRecorder "
+                        "or the OpenBCI GUI (docs/cue_display.md)")
     _add_training_options(c)
     c.set_defaults(func=cmd_calibrate)

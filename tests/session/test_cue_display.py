@@ -1,0 +1,78 @@
+"""The cue page in a real browser (headless Chromium) while a short wall-clock session runs:
+every cue shown, in order, with its arrow, its tone, and on time by the page's own clock."""
+import os
+import shutil
+import signal
+import subprocess
+import time
+
+import pytest
+
+from brave_sim.decode.cli import record_calibration
+from brave_sim.session.cue_display import WebCueDisplay
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+ARROWS = {"left": "\u2190", "right": "\u2192"}
+
+# On time: the page shows each cue within 100 ms of its scheduled time. What matters is the
+# decoder's window (1.2 s, cut at the recording's cue time): 100 ms moves < 10 % of it, and a
+# person's reaction to a visual cue (about 250 ms, spread of some 50 ms) blurs onsets by as much
+# anyway. The page measures on its own clock (offset to the server's learnt from the fastest
+# round trip), and shows cues from the schedule sent ahead, so a late message is not a late cue.
+ON_TIME_S = 0.100
+
+
+class Schedule:
+    """The session as record_calibration announces it."""
+
+    def on_start(self, *, trials, t_start, **_):
+        self.trials, self.t_start = list(trials), t_start
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (the Makefile installs it)")
+def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
+    display = WebCueDisplay()
+    browser = subprocess.Popen(
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--autoplay-policy=no-user-gesture-required", f"--user-data-dir={tmp_path / 'profile'}",
+         display.url],
+        stdout=subprocess.DEVNULL, stderr=open(tmp_path / "chromium.log", "wb"),
+        start_new_session=True)
+    try:
+        assert display.wait_for_page(90), "chromium never opened the cue page: " + \
+            (tmp_path / "chromium.log").read_text(errors="replace")[-2000:]
+        schedule = Schedule()
+        raw = record_calibration("synthetic", 2, seed=3, trial_s=0.6, rest_s=0.4,
+                                 classes=("left", "right"), observers=[display, schedule],
+                                 wall_clock=True)
+        deadline = time.monotonic() + 10
+        while not any(a["kind"] == "end" for a in display.acks) and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        os.killpg(browser.pid, signal.SIGTERM)
+        browser.wait(timeout=20)
+        display.close()
+
+    cues = display.cue_acks()
+    assert [(a["index"], a["label"]) for a in cues] == \
+        [(i, label) for i, (_, label) in enumerate(schedule.trials)]
+    assert [a["text"] for a in cues] == [ARROWS[label] for _, label in schedule.trials]
+    assert all(a["tone"] for a in cues), "the page played no tone at a cue onset"
+    for a, (onset, _) in zip(cues, schedule.trials):
+        assert a["scheduled_s"] == pytest.approx(schedule.t_start + onset, abs=0.005)
+        assert abs(a["latency_s"]) <= ON_TIME_S, a
+    rests = [a["index"] for a in display.acks if a["kind"] == "rest"]
+    assert rests == list(range(len(schedule.trials)))
+    assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]
+    assert list(raw.annotations.description) == [label for _, label in schedule.trials]
+
+
+def test_a_busy_port_is_one_sentence(tmp_path):
+    from brave_sim.errors import BraveError
+
+    first = WebCueDisplay()
+    try:
+        with pytest.raises(BraveError, match="cannot listen"):
+            WebCueDisplay(port=int(first.url.rsplit(":", 1)[1].strip("/")))
+    finally:
+        first.close()

@@ -127,6 +127,12 @@ def _handler(display: WebCueDisplay):
         def log_message(self, *args) -> None:   # quiet: the terminal is the user's
             pass
 
+        def handle(self) -> None:
+            try:
+                super().handle()
+            except (BrokenPipeError, ConnectionResetError):   # a page closed mid-reply
+                pass
+
         def do_GET(self) -> None:
             path = self.path.split("?", 1)[0]
             if path == "/time":

@@ -60,7 +60,12 @@ def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
     assert all(a["tone"] for a in cues), "the page played no tone at a cue onset"
     for a, (onset, _) in zip(cues, schedule.trials):
         assert a["scheduled_s"] == pytest.approx(schedule.t_start + onset, abs=0.005)
-        assert abs(a["latency_s"]) <= ON_TIME_S, a
+        # the page's clock is off the server's by at most half its round trip: the true latency
+        # is within that of the measured one, and the ack cannot reach the server before the
+        # cue was shown
+        uncertain = a["sync_rtt_s"] / 2
+        assert abs(a["latency_s"]) + uncertain <= ON_TIME_S, a
+        assert a["ack_delay_s"] >= -uncertain - 0.001, a
     rests = [a["index"] for a in display.acks if a["kind"] == "rest"]
     assert rests == list(range(len(schedule.trials)))
     assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]

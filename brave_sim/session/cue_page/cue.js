@@ -3,7 +3,9 @@
 // the round trip with the shortest delay), and posts back what it showed and when.
 "use strict";
 
-const COUNTDOWN_S = 3;            // seconds of countdown before each cue (as far as the rest allows)
+const COUNTDOWN_S = 3;    // seconds of countdown (fixation cross and digits) before each cue ...
+const MIN_REST_S = 1;     // ... after at least this much of "rest" since the last cue ended
+const LATE_S = 0.25;      // an event this recent when the schedule comes is shown now, as late
 const SYMBOLS = { left: "\u2190", right: "\u2192", idle: "\u25CF" };
 const CAPTIONS = { left: "imagine moving your left hand", right: "imagine moving your right hand",
                    idle: "relax, imagine nothing" };
@@ -69,7 +71,7 @@ function whenPainted(fallback) {
   });
 }
 
-async function show(ev) {
+async function show(ev, acknowledge = true) {
   const key = ev.session + ":" + ev.kind + ":" + ev.index;
   if (shown.has(key) || ev.session !== session) return;
   shown.add(key);
@@ -82,7 +84,7 @@ async function show(ev) {
     const label = ev.label;
     paint("cue", SYMBOLS[label] || label, CAPTIONS[label] || `imagine ${label}`,
           (ev.index + 1) / n, `cue ${ev.index + 1} of ${n}: ${label}`, label);
-    played = tone();
+    played = acknowledge ? tone() : null;   // no tone for a cue joined halfway
   } else if (ev.kind === "rest") {
     const last = ev.index === n - 1;
     paint("rest", "rest", last ? "last cue done" : "", (ev.index + 1) / n,
@@ -94,8 +96,8 @@ async function show(ev) {
           early ? $("fill").style.width.slice(0, -1) / 100 : 1,
           early ? "session stopped" : `session over: ${n} cues`);
   }
+  if (!acknowledge || ev.kind === "countdown") return;   // acknowledged: cues, rests, the end
   const painted = await whenPainted(fired);
-  if (ev.kind === "countdown") return;   // only the cues, rests and the end are acknowledged
   post({ session: ev.session, kind: ev.kind, index: ev.index, label: ev.label || null,
          scheduled: ev.t, shown: painted + offset, tone: played, rtt: rtt,
          text: $("symbol").textContent });
@@ -121,17 +123,19 @@ function plan(message) {
     }
     events.push({ kind: "cue", index: i, label: c.label, t: c.t });
     events.push({ kind: "rest", index: i, t: c.end });
-    free = c.end;
+    free = c.end + MIN_REST_S;
   });
   const now = serverNow();
-  const past = events.filter((e) => e.t <= now);
+  const past = events.filter((e) => e.t < now - LATE_S);
   paint("rest", "rest", "get ready", 0, `${cues.length} cues`);
   if (past.length) {   // a page that joined late shows where the session is, without acknowledging
     const e = past[past.length - 1];
-    shown.add(`${session}:${e.kind}:${e.index}`);
-    $("line").textContent = `joined at cue ${e.index + 1} of ${cues.length}`;
+    past.forEach((p) => shown.add(`${session}:${p.kind}:${p.index}`));
+    shown.delete(`${session}:${e.kind}:${e.index}`);
+    show({ ...e, session }, false);
+    $("line").textContent += ` (joined late)`;
   }
-  events.filter((e) => e.t > now).forEach((e) => at({ ...e, session }));
+  events.filter((e) => e.t >= now - LATE_S).forEach((e) => at({ ...e, session }));
 }
 
 function onMessage(message) {

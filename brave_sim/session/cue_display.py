@@ -5,8 +5,8 @@ brave_sim/session/cue_page/ from a thread (stdlib http.server, Server-Sent Event
 Timing. The page does not wait for a message to show a cue: `on_start` sends the whole schedule
 (times on this server's monotonic clock), the page learns its offset to that clock from a few
 round trips (the one with the shortest round trip wins) and shows each cue at its time on its
-own clock; the live cue messages only back it up. For each cue, rest and the end the page posts
-what it showed and when (the animation frame that painted it, on the server's clock), so
+own clock; the live cue messages only back it up. For each countdown digit, cue, rest and the
+end the page posts what it showed and when (the animation frame that painted it, on the server's clock), so
 `acks` holds each display's latency against its scheduled time. Wall time only: on simulated
 time the recording runs in a burst and the page would fall behind at once.
 """
@@ -67,7 +67,7 @@ class WebCueDisplay:
             self._ready.set()
             return
         received = time.monotonic()
-        row = {k: body.get(k) for k in ("session", "kind", "index", "label", "tone", "text")}
+        row = {k: body.get(k) for k in ("session", "kind", "index", "label", "digit", "tone", "text")}
         row["scheduled_s"] = float(body["scheduled"]) - self.link.to_ref(0.0)
         row["shown_s"] = float(body["shown"]) - self.link.to_ref(0.0)
         row["latency_s"] = float(body["shown"]) - float(body["scheduled"])

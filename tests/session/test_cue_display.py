@@ -66,6 +66,9 @@ def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
         uncertain = a["sync_rtt_s"] / 2
         assert abs(a["latency_s"]) + uncertain <= ON_TIME_S, a
         assert a["ack_delay_s"] >= -uncertain - 0.001, a
+    # the 2 s before the first cue count down 2, 1 (the short rests leave no room for one)
+    assert [(a["index"], a["digit"], a["text"]) for a in display.acks if a["kind"] == "countdown"] \
+        == [(0, 2, "+"), (0, 1, "+")]
     rests = [a["index"] for a in display.acks if a["kind"] == "rest"]
     assert rests == list(range(len(schedule.trials)))
     assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]

@@ -71,8 +71,10 @@ function whenPainted(fallback) {
   });
 }
 
+const keyOf = (ev) => `${ev.session}:${ev.kind}:${ev.index}` + (ev.digit ? `:${ev.digit}` : "");
+
 async function show(ev, acknowledge = true) {
-  const key = ev.session + ":" + ev.kind + ":" + ev.index;
+  const key = keyOf(ev);
   if (shown.has(key) || ev.session !== session) return;
   shown.add(key);
   const fired = pageNow();
@@ -96,11 +98,11 @@ async function show(ev, acknowledge = true) {
           early ? $("fill").style.width.slice(0, -1) / 100 : 1,
           early ? "session stopped" : `session over: ${n} cues`);
   }
-  if (!acknowledge || ev.kind === "countdown") return;   // acknowledged: cues, rests, the end
+  if (!acknowledge) return;
   const painted = await whenPainted(fired);
   post({ session: ev.session, kind: ev.kind, index: ev.index, label: ev.label || null,
-         scheduled: ev.t, shown: painted + offset, tone: played, rtt: rtt,
-         text: $("symbol").textContent });
+         digit: ev.digit || null, scheduled: ev.t, shown: painted + offset, tone: played,
+         rtt: rtt, text: $("symbol").textContent });
 }
 
 function at(ev) {
@@ -130,8 +132,8 @@ function plan(message) {
   paint("rest", "rest", "get ready", 0, `${cues.length} cues`);
   if (past.length) {   // a page that joined late shows where the session is, without acknowledging
     const e = past[past.length - 1];
-    past.forEach((p) => shown.add(`${session}:${p.kind}:${p.index}`));
-    shown.delete(`${session}:${e.kind}:${e.index}`);
+    past.forEach((p) => shown.add(keyOf({ ...p, session })));
+    shown.delete(keyOf({ ...e, session }));
     show({ ...e, session }, false);
     $("line").textContent += ` (joined late)`;
   }

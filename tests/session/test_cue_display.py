@@ -4,6 +4,7 @@ import os
 import shutil
 import signal
 import subprocess
+import threading
 import time
 
 import pytest
@@ -29,15 +30,24 @@ class Schedule:
         self.trials, self.t_start = list(trials), t_start
 
 
+def _browser(url, tmp_path):
+    return subprocess.Popen(
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--autoplay-policy=no-user-gesture-required", f"--user-data-dir={tmp_path / 'profile'}",
+         url],
+        stdout=subprocess.DEVNULL, stderr=open(tmp_path / "chromium.log", "wb"),
+        start_new_session=True)
+
+
+def _stop(browser):
+    os.killpg(browser.pid, signal.SIGTERM)
+    browser.wait(timeout=20)
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (the Makefile installs it)")
 def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
     display = WebCueDisplay()
-    browser = subprocess.Popen(
-        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-         "--autoplay-policy=no-user-gesture-required", f"--user-data-dir={tmp_path / 'profile'}",
-         display.url],
-        stdout=subprocess.DEVNULL, stderr=open(tmp_path / "chromium.log", "wb"),
-        start_new_session=True)
+    browser = _browser(display.url, tmp_path)
     try:
         assert display.wait_for_page(90), "chromium never opened the cue page: " + \
             (tmp_path / "chromium.log").read_text(errors="replace")[-2000:]
@@ -49,8 +59,7 @@ def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
         while not any(a["kind"] == "end" for a in display.acks) and time.monotonic() < deadline:
             time.sleep(0.05)
     finally:
-        os.killpg(browser.pid, signal.SIGTERM)
-        browser.wait(timeout=20)
+        _stop(browser)
         display.close()
 
     cues = display.cue_acks()
@@ -73,6 +82,44 @@ def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
     assert rests == list(range(len(schedule.trials)))
     assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]
     assert list(raw.annotations.description) == [label for _, label in schedule.trials]
+
+
+class FirstCue(Schedule):
+    """Also signals when the first cue has been given."""
+
+    def __init__(self):
+        self.given = threading.Event()
+
+    def on_cue(self, t, label, duration_s):
+        self.given.set()
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (the Makefile installs it)")
+def test_a_page_opened_mid_session_shows_the_cues_still_to_come_on_time(tmp_path):
+    display, schedule = WebCueDisplay(), FirstCue()
+    session = threading.Thread(target=record_calibration, args=("synthetic", 2), kwargs=dict(
+        seed=5, trial_s=0.8, rest_s=0.6, classes=("left", "right"),
+        observers=[display, schedule], wall_clock=True))
+    session.start()
+    assert schedule.given.wait(30)
+    browser = _browser(display.url, tmp_path)
+    try:
+        session.join(60)
+        deadline = time.monotonic() + 10
+        while not any(a["kind"] == "end" for a in display.acks) and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        _stop(browser)
+        display.close()
+    assert not session.is_alive()
+    cues = display.cue_acks()
+    # what the page acknowledges is what was still to come when it joined: a tail of the
+    # schedule, in order (the first cue had already been given), each on time
+    n = len(schedule.trials)
+    assert [a["index"] for a in cues] == list(range(n - len(cues), n)) and len(cues) < n
+    for a in cues:
+        assert abs(a["latency_s"]) + a["sync_rtt_s"] / 2 <= ON_TIME_S, a
+    assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]
 
 
 def test_a_busy_port_is_one_sentence(tmp_path):

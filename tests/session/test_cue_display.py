@@ -104,6 +104,7 @@ def test_a_page_opened_mid_session_shows_the_cues_still_to_come_on_time(tmp_path
     assert schedule.given.wait(30)
     browser = _browser(display.url, tmp_path)
     try:
+        assert display.wait_for_page(90), "chromium never opened the cue page"
         session.join(60)
         deadline = time.monotonic() + 10
         while not any(a["kind"] == "end" for a in display.acks) and time.monotonic() < deadline:

@@ -31,6 +31,7 @@ class Schedule:
 
 
 def _browser(url, tmp_path):
+    """Headless Chromium on `url`, in its own process group (its helpers are stopped with it)."""
     return subprocess.Popen(
         [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
          "--autoplay-policy=no-user-gesture-required", f"--user-data-dir={tmp_path / 'profile'}",
@@ -39,9 +40,14 @@ def _browser(url, tmp_path):
         start_new_session=True)
 
 
-def _stop(browser):
+def _stop(browser, display):
+    """After the page acknowledged the end (or 10 s): the browser, then the server."""
+    deadline = time.monotonic() + 10
+    while not any(a["kind"] == "end" for a in display.acks) and time.monotonic() < deadline:
+        time.sleep(0.05)
     os.killpg(browser.pid, signal.SIGTERM)
     browser.wait(timeout=20)
+    display.close()
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (the Makefile installs it)")
@@ -55,12 +61,8 @@ def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
         raw = record_calibration("synthetic", 2, seed=3, trial_s=0.6, rest_s=0.4,
                                  classes=("left", "right"), observers=[display, schedule],
                                  wall_clock=True)
-        deadline = time.monotonic() + 10
-        while not any(a["kind"] == "end" for a in display.acks) and time.monotonic() < deadline:
-            time.sleep(0.05)
     finally:
-        _stop(browser)
-        display.close()
+        _stop(browser, display)
 
     cues = display.cue_acks()
     assert [(a["index"], a["label"]) for a in cues] == \
@@ -106,12 +108,8 @@ def test_a_page_opened_mid_session_shows_the_cues_still_to_come_on_time(tmp_path
     try:
         assert display.wait_for_page(90), "chromium never opened the cue page"
         session.join(60)
-        deadline = time.monotonic() + 10
-        while not any(a["kind"] == "end" for a in display.acks) and time.monotonic() < deadline:
-            time.sleep(0.05)
     finally:
-        _stop(browser)
-        display.close()
+        _stop(browser, display)
     assert not session.is_alive()
     cues = display.cue_acks()
     # what the page acknowledges is what was still to come when it joined: a tail of the

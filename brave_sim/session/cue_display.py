@@ -39,6 +39,7 @@ class WebCueDisplay:
         self._lock = threading.Lock()
         self._state: list[dict] = []        # the current session's messages, for a late page
         self._session = self._cue_index = 0
+        self._start_offset = 0.0
         self._ready = threading.Event()
         try:
             self._server = ThreadingHTTPServer((host, port), _handler(self))
@@ -68,9 +69,11 @@ class WebCueDisplay:
             return
         received = time.monotonic()
         row = {k: body.get(k) for k in ("session", "kind", "index", "label", "digit", "tone", "text")}
-        row["scheduled_s"] = float(body["scheduled"]) - self.link.to_ref(0.0)
-        row["shown_s"] = float(body["shown"]) - self.link.to_ref(0.0)
-        row["latency_s"] = float(body["shown"]) - float(body["scheduled"])
+        # the schedule went out with the offset known at on_start; the display is placed with
+        # the best one known now (so a start that came late shows up as latency, not hidden)
+        row["scheduled_s"] = float(body["scheduled"]) - self._start_offset
+        row["shown_s"] = self.link.from_ref(float(body["shown"]))
+        row["latency_s"] = row["shown_s"] - row["scheduled_s"]
         row["ack_delay_s"] = received - float(body["shown"])
         row["sync_rtt_s"] = body.get("rtt")
         with self._lock:
@@ -79,7 +82,7 @@ class WebCueDisplay:
     # ------------------------------------------------------------ CalibrationObserver
     def on_start(self, *, ch_names, sfreq, trials, trial_s, rest_s, t_start) -> None:
         self.link.seen(t_start)
-        to_ref = self.link.to_ref
+        to_ref, self._start_offset = self.link.to_ref, self.link.offset
         self._session += 1
         self._cue_index = 0
         cues = [{"index": i, "label": str(label), "t": to_ref(t_start + onset),

@@ -70,13 +70,13 @@ def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
     assert [a["text"] for a in cues] == [ARROWS[label] for _, label in schedule.trials]
     assert all(a["tone"] for a in cues), "the page played no tone at a cue onset"
     for a, (onset, _) in zip(cues, schedule.trials):
-        assert a["scheduled_s"] == pytest.approx(schedule.t_start + onset, abs=0.005)
+        assert a["scheduled_s"] == pytest.approx(schedule.t_start + onset, abs=1e-6)
         # the page's clock is off the server's by at most half its round trip: the true latency
         # is within that of the measured one, and the ack cannot reach the server before the
         # cue was shown
         uncertain = a["sync_rtt_s"] / 2
-        assert abs(a["latency_s"]) + uncertain <= ON_TIME_S, a
-        assert a["ack_delay_s"] >= -uncertain - 0.001, a
+        assert abs(a["latency_s"]) + uncertain <= ON_TIME_S, display.acks
+        assert a["ack_delay_s"] >= -uncertain - 0.001, display.acks
     # the 2 s before the first cue count down 2, 1 (the short rests leave no room for one)
     assert [(a["index"], a["digit"], a["text"]) for a in display.acks if a["kind"] == "countdown"] \
         == [(0, 2, "+"), (0, 1, "+")]
@@ -115,9 +115,10 @@ def test_a_page_opened_mid_session_shows_the_cues_still_to_come_on_time(tmp_path
     # what the page acknowledges is what was still to come when it joined: a tail of the
     # schedule, in order (the first cue had already been given), each on time
     n = len(schedule.trials)
-    assert [a["index"] for a in cues] == list(range(n - len(cues), n)) and len(cues) < n
+    assert [a["index"] for a in cues] == list(range(n - len(cues), n)) and len(cues) < n, \
+        display.acks
     for a in cues:
-        assert abs(a["latency_s"]) + a["sync_rtt_s"] / 2 <= ON_TIME_S, a
+        assert abs(a["latency_s"]) + a["sync_rtt_s"] / 2 <= ON_TIME_S, display.acks
     assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]
 
 

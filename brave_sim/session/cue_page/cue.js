@@ -6,12 +6,14 @@
 const COUNTDOWN_S = 3;    // seconds of countdown (fixation cross and digits) before each cue ...
 const MIN_REST_S = 1;     // ... after at least this much of "rest" since the last cue ended
 const LATE_S = 0.25;      // an event this recent when the schedule comes is shown now, as late
+const QUICK_RTT_S = 0.01; // a round trip this short bounds the clock offset's error well enough
 const SYMBOLS = { left: "\u2190", right: "\u2192", idle: "\u25CF" };
 const CAPTIONS = { left: "imagine moving your left hand", right: "imagine moving your right hand",
                    idle: "relax, imagine nothing" };
 
 const $ = (id) => document.getElementById(id);
-let offset = null, rtt = Infinity;  // server seconds = page seconds + offset
+let offset = null, rtt = Infinity;  // server seconds = page seconds + offset, from a round trip of rtt
+let quickest = Infinity;            // the quickest round trip seen
 let session = null, cues = [], timers = [], shown = new Set(), audio = null, ready = false;
 
 const pageNow = () => performance.now() / 1000;
@@ -25,14 +27,17 @@ async function syncOnce() {
   return { rtt: t1 - t0, offset: server - (t0 + t1) / 2 };
 }
 
-async function sync(rounds) {
+// `rounds` round trips, and more (up to `most`) while none was quick: a busy machine has some.
+async function sync(rounds, most) {
   let best = null;
-  for (let i = 0; i < rounds; i++) {
+  for (let i = 0; i < most && (i < rounds || best.rtt > QUICK_RTT_S); i++) {
     const s = await syncOnce();
     if (best === null || s.rtt < best.rtt) best = s;
   }
   // a batch that only saw slow round trips (a busy machine) does not replace a good estimate
-  if (offset === null || best.rtt <= 2 * rtt) { offset = best.offset; rtt = best.rtt; }
+  if (offset === null || best.rtt <= 2 * quickest) {
+    offset = best.offset; rtt = best.rtt; quickest = Math.min(quickest, rtt);
+  }
 }
 
 function post(body) {
@@ -160,8 +165,8 @@ async function main() {
       button.onclick = () => audio.resume().then(() => { button.hidden = true; });
     }
   } catch (e) { audio = null; }
-  await sync(8);
-  setInterval(() => sync(4), 10000);
+  await sync(8, 40);
+  setInterval(() => sync(4, 12), 5000);
   const events = new EventSource("/events");
   events.onopen = () => {
     $("line").textContent = "connected";

@@ -68,7 +68,8 @@ class WebCueDisplay:
             self._ready.set()
             return
         received = time.monotonic()
-        row = {k: body.get(k) for k in ("session", "kind", "index", "label", "digit", "tone", "text")}
+        row = {k: body.get(k) for k in ("session", "kind", "index", "label", "digit", "tone", "text",
+                                      "due_on_arrival")}
         # the schedule went out with the offset known at on_start; the display is placed with
         # the best one known now (so a start that came late shows up as latency, not hidden)
         row["scheduled_s"] = float(body["scheduled"]) - self._start_offset
@@ -105,12 +106,15 @@ class WebCueDisplay:
         self.link.seen(t)
         self._send({"type": "end", "session": self._session, "t": self.link.to_ref(t)})
         shown = [a for a in self.cue_acks() if a["session"] == self._session]
-        if shown:
-            late = sorted(a["latency_s"] * 1e3 for a in shown)
-            self.log(f"cue display: {len(shown)} cues shown, display latency median "
+        timed = [a for a in shown if not a["due_on_arrival"]]
+        if timed:
+            late = sorted(a["latency_s"] * 1e3 for a in timed)
+            joined = f" ({len(shown) - len(timed)} already due when the page joined)" \
+                if len(timed) < len(shown) else ""
+            self.log(f"cue display: {len(shown)} cues shown{joined}, display latency median "
                      f"{late[len(late) // 2]:.0f} ms, worst {late[-1]:.0f} ms")
         else:
-            self.log("cue display: no page acknowledged a cue")
+            self.log("cue display: no page acknowledged a cue on its schedule")
 
     def cue_acks(self) -> list[dict]:
         with self._lock:

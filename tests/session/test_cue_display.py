@@ -77,9 +77,10 @@ def test_the_page_shows_every_cue_in_order_and_on_time(tmp_path):
         uncertain = a["sync_rtt_s"] / 2
         assert abs(a["latency_s"]) + uncertain <= ON_TIME_S, display.acks
         assert a["ack_delay_s"] >= -uncertain - 0.001, display.acks
+        assert not a["due_on_arrival"], display.acks
     # the 2 s before the first cue count down 2, 1 (the short rests leave no room for one)
     assert [(a["index"], a["digit"], a["text"]) for a in display.acks if a["kind"] == "countdown"] \
-        == [(0, 2, "+"), (0, 1, "+")]
+        == [(0, 2, "+"), (0, 1, "+")]    # the 2 is due at the start itself: due_on_arrival
     rests = [a["index"] for a in display.acks if a["kind"] == "rest"]
     assert rests == list(range(len(schedule.trials)))
     assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]
@@ -117,7 +118,9 @@ def test_a_page_opened_mid_session_shows_the_cues_still_to_come_on_time(tmp_path
     n = len(schedule.trials)
     assert [a["index"] for a in cues] == list(range(n - len(cues), n)) and len(cues) < n, \
         display.acks
-    for a in cues:
+    # one due just as the page joined is shown at once and says so: late by the joining
+    for a in cues[1:] if cues and cues[0]["due_on_arrival"] else cues:
+        assert not a["due_on_arrival"], display.acks
         assert abs(a["latency_s"]) + a["sync_rtt_s"] / 2 <= ON_TIME_S, display.acks
     assert [a["text"] for a in display.acks if a["kind"] == "end"] == ["done"]
 

@@ -107,7 +107,7 @@ async function show(ev, acknowledge = true) {
   const painted = await whenPainted(fired);
   post({ session: ev.session, kind: ev.kind, index: ev.index, label: ev.label || null,
          digit: ev.digit || null, scheduled: ev.t, shown: painted + offset, tone: played,
-         rtt: rtt, text: $("symbol").textContent });
+         rtt: rtt, text: $("symbol").textContent, due_on_arrival: !!ev.due });
 }
 
 function at(ev) {
@@ -142,7 +142,9 @@ function plan(message) {
     show({ ...e, session }, false);
     $("line").textContent += ` (joined late)`;
   }
-  events.filter((e) => e.t >= now - LATE_S).forEach((e) => at({ ...e, session }));
+  // already due when the schedule came (a page that joined late, or the first countdown, due at
+  // the start): shown at once and acknowledged as such, its lateness the joining's, not the page's
+  events.filter((e) => e.t >= now - LATE_S).forEach((e) => at({ ...e, session, due: e.t <= now }));
 }
 
 function onMessage(message) {

@@ -29,6 +29,7 @@ STEP_OPTIONS = {
                   "--trial-s": (float, "seconds of imagery per cue"),
                   "--rest-s": (float, "seconds of rest after each cue"),
                   "--cues": (("web", "terminal", "none"), "how the wearer sees the cues"),
+                  "--cue-wait-s": (float, "--cues web: seconds to wait for the page to open"),
                   "--no-lsl-markers": (bool, "do not publish the cues as the LSL stream brave-cues"),
                   "--classes": (str, "classes to cue (default: the cohort decoder's where the "
                                      "montage fits, else left,right,idle)"),

@@ -10,7 +10,6 @@ its folder. A step that needs an earlier one says which command to run first.
 from __future__ import annotations
 
 import dataclasses
-import re
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +38,7 @@ class SessionOptions:
     trial_s: float = 4.0
     rest_s: float = 2.0
     cues: str = "terminal"                  # web | terminal | none
+    cue_wait_s: float = 60.0                # web: seconds to wait for the wearer's page to open
     lsl_markers: bool = True                # cues also as the LSL marker stream "brave-cues"
     classes: str = ""                       # empty: the cohort's where it fits, else left,right,idle
     cohort: str = ""                        # empty: models/eegmmidb_cohort; "none": no cohort
@@ -152,55 +152,33 @@ def session_classes(folder: SessionFolder, opts: SessionOptions) -> tuple[str, .
     return tuple(manifest["classes"]) if manifest else SCRATCH_CLASSES
 
 
-def _cue_observers(opts: SessionOptions, log, observers: list) -> list:
-    """The cue display the options ask for, and the LSL marker outlet, appended to `observers`
-    as each opens (so the caller closes whatever opened, even if a later one fails)."""
-    if opts.cues == "web":
-        from brave_sim.session.cue_display import WebCueDisplay
-
-        display = WebCueDisplay(port=0)
-        log(f"cues: open {display.url} in a browser the wearer can see")
-        observers.append(display)
-    elif opts.cues == "terminal":
-        from brave_sim.session.markers import TerminalCues
-
-        observers.append(TerminalCues(log))
-    elif opts.cues != "none":
-        raise BraveError(f"--cues {opts.cues!r} is not web, terminal or none.")
-    if opts.lsl_markers:
-        from brave_sim.session.markers import LslMarkerOutlet
-
-        observers.append(LslMarkerOutlet(name="brave-cues"))
-    return observers
-
-
 def _record(folder: SessionFolder, step: str, opts: SessionOptions, n_trials: int, seed: int,
             classes, log, progress=None):
     """A cue session written to disk as it arrives (step_dir/stream), saved as raw.fif."""
     from brave_sim.decode.cli import record_calibration
+    from brave_sim.session.cues import CUE_KINDS, calibration_cues, needs_wall_clock
     from brave_sim.session.recorder import StreamRecorder, save_fif
 
+    if opts.cues not in CUE_KINDS:
+        raise BraveError(f"--cues {opts.cues!r} is not one of {', '.join(CUE_KINDS)}.")
     out = folder.step_dir(step)
     recorder = StreamRecorder(out)
-    cues = []
     try:
-        _cue_observers(opts, log, cues)
-        raw = record_calibration(
-            folder.meta["source"], n_trials, seed=seed, trial_s=opts.trial_s, rest_s=opts.rest_s,
-            subject=opts.subject, classes=tuple(classes), progress=progress,
-            log=lambda m: None if m.startswith("cue:") else log(m),  # the cue observers show cues
-            observers=[MontageGuard(folder, f"the source {folder.meta['source']}"), recorder, *cues])
+        with calibration_cues(opts.cues, opts.lsl_markers, log=log,
+                              wait_s=opts.cue_wait_s) as cues:
+            raw = record_calibration(
+                folder.meta["source"], n_trials, seed=seed, trial_s=opts.trial_s,
+                rest_s=opts.rest_s, subject=opts.subject, classes=tuple(classes),
+                progress=progress, log=log,
+                # a synthetic source follows cues a person or a browser sees on wall time
+                wall_clock=needs_wall_clock(opts.cues, opts.lsl_markers),
+                observers=[MontageGuard(folder, f"the source {folder.meta['source']}"), recorder,
+                           *cues])
     finally:
         recorder.close()
-        for obs in cues:
-            getattr(obs, "close", lambda: None)()
     fif = out / "raw.fif"
     save_fif(raw, fif)
     return raw, out, fif
-
-
-def _bids_subject(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9]", "", name) or "wearer"
 
 
 # ---------------------------------------------------------------- the steps
@@ -230,12 +208,12 @@ def check(folder: SessionFolder, opts: SessionOptions, log=print, rerun: bool = 
 def calibrate(folder: SessionFolder, opts: SessionOptions, log=print, progress=None) -> dict:
     """A cue-based recording, crash-safe on disk, then saved as FIF and as BIDS."""
     def work():
-        from brave_sim.session.recorder import save_bids
+        from brave_sim.session.recorder import bids_label, save_bids
 
         classes = session_classes(folder, opts)
         raw, out, fif = _record(folder, "calibrate", opts, opts.trials, opts.seed, classes, log,
                                 progress)
-        bids = save_bids(raw, out / "bids", subject=_bids_subject(folder.name), session="01",
+        bids = save_bids(raw, out / "bids", subject=bids_label(folder.name), session="01",
                          task="calibration")
         return ({"stream": out / "stream", "fif": fif, "bids": bids},
                 {"classes": list(classes), "trials_per_class": opts.trials, "cues": opts.cues,

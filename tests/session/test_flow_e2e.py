@@ -18,13 +18,6 @@ import pytest
 from brave_sim.cli import main
 from brave_sim.session.folder import STEPS, SessionFolder
 
-# guard removed at merge: the parts other helpers build (issue 14 contract)
-pytest.importorskip("brave_sim.session.recorder")      # guard removed at merge
-pytest.importorskip("brave_sim.session.signal_check")  # guard removed at merge
-pytest.importorskip("brave_sim.session.markers")       # guard removed at merge
-pytest.importorskip("brave_sim.session.cue_display")   # guard removed at merge
-pytest.importorskip("brave_sim.session.report")        # guard removed at merge
-
 pytestmark = [pytest.mark.slow, pytest.mark.hardware,
               pytest.mark.filterwarnings("ignore:pkg_resources is deprecated")]
 SHORT = ["--trials", "5", "--trial-s", "2", "--rest-s", "0.5", "--operating-trials", "2",
@@ -118,7 +111,8 @@ def test_a_wearers_session_on_the_playback_board_and_the_simulated_arm(tmp_path,
 
 def test_resume_on_the_synthetic_board_with_web_cues(tmp_path, capsys):
     root = tmp_path / "sessions"
-    assert session(root, "bo", "new", "--source", "brainflow:synthetic", "--cues", "web", *SHORT) == 0
+    assert session(root, "bo", "new", "--source", "brainflow:synthetic", "--cues", "web",
+                   "--cue-wait-s", "0", *SHORT) == 0
     assert session(root, "bo", "resume") == 0
     folder = SessionFolder.open("bo", root)
     assert [s["step"] for s in folder.meta["steps"] if s["status"] == "done"] == [*STEPS, "report"]

@@ -351,14 +351,17 @@ def read_scenario_toml(path: str | Path) -> dict:
         raise BraveError(f"scenario {path.name} is not a UTF-8 text file.") from None
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; also checks that files it names exist."""
+def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
+    """Read and validate a scenario file, with `overrides` (as `Scenario.with_overrides`) on
+    top; then check that the files it names exist (a file an override replaces is not needed)."""
     path = Path(path)
     data = read_scenario_toml(path)
     data.pop("sweep", None)  # a sweep file's grid (brave sweep reads it); a run ignores it
     data.setdefault("name", path.stem)
     data["base_dir"] = str(path.resolve().parent)
     scenario = scenario_from_dict(data, f"scenario {path.name}")
+    if overrides:
+        scenario = scenario.with_overrides(**overrides)
     check_files(scenario, path.name)
     return scenario
 

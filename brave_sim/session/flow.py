@@ -347,11 +347,10 @@ def run(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
                      "decoder__threshold": 0.0, "decoder__hysteresis": None}  # the bundle's own
         if opts.timeout_s > 0:
             overrides["task__timeout_s"] = opts.timeout_s
-        scenario = load_scenario(opts.scenario_file)
         profile = folder.output("enrol", "profile")
-        if profile is not None and scenario.voice.kind == "speech":
+        if profile is not None and load_scenario(opts.scenario_file, overrides).voice.kind == "speech":
             overrides["voice__profile"] = str(profile.resolve())
-        scenario = scenario.with_overrides(**overrides)
+        scenario = load_scenario(opts.scenario_file, overrides)
         folder.check_montage(*probe_source(spec, opts.seed, opts.subject), f"the source {spec}")
         runs = folder.step_dir("run")
         k = 1 + max((int(p.name) for p in runs.iterdir() if p.name.isdigit()), default=0)

@@ -172,3 +172,15 @@ def test_shipped_sweep_files_validate_with_every_subject_override(name, tmp_path
     assert scenario.name == Path(name).stem
     for entry in defaults.subject_overrides or []:
         scenario.with_overrides(**entry)  # every key and value is one the scenario accepts
+
+
+def test_overrides_replace_a_missing_bundle_before_the_file_check(tmp_path):
+    # a wearer's session runs a study scenario with its own bundle: the scenario's unbuilt one
+    # must not be asked for, while a missing override still is
+    path = SCENARIOS / "brain_synthetic.toml"
+    own = tmp_path / "bundle"
+    own.mkdir()
+    scenario = load_scenario(path, {"decoder__bundle": str(own)})
+    assert scenario.resolve(scenario.decoder.bundle) == own
+    with pytest.raises(BraveError, match="decoder.bundle file .*nothere does not exist"):
+        load_scenario(path, {"decoder__bundle": str(tmp_path / "nothere")})

@@ -1,0 +1,197 @@
+"""Round 7's tables (issue 17 item 5): the fixed cell against voice alone, per subject, and the
+49 development EEGMMIDB subjects placed on item 4's decoder-quality curve.
+
+    python -m research.study.round7.table --cell docs/results/study/round7/syn_cell \
+        --voice docs/results/study/round7/syn_voice --replay docs/results/study/round7/replay_b1 ...
+
+Every figure comes from saved files: each run's sweep.csv / summary.json, the transfer-calibration
+run's per-subject scores (per 4 s trial, calibrated on R04, tested on R08 + R12), the 5-fold
+cross-subject run's per-subject window scores (1.2 s, no calibration) and the temporal decoder
+model's fits (item 4: the accuracy on the curve's own measure of the five replayed subjects).
+The placement of the 49 is a projection through a simulated-decoder curve, not a loop measurement.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+
+from brave_sim.study.metrics import wilson_interval
+from research.study.round6.table import pooled, rows_of
+
+TRIAL_FILE = Path("docs/results/transfer_calibration/eegmmidb49_folds5_r04.json")
+TRIAL_MODEL = "ensemble_recentre_meta"  # the run's primary model, fixed before it ran
+WINDOW_FILE = Path("docs/results/eegmmidb49_loso5_window_es/results.json")
+WINDOW_MODEL = "ensemble"
+FIT_FILE = Path("brave_sim/sim/temporal_decoder_fit.json")
+#: item 4's curve, read at its measured points (docs/study.md, "Decoder-quality curve"): the
+#: decoder matches that user's voice alone from 0.85, carries ~30% of the travel at 0.90, and
+#: 50% is reached nowhere on the curve (32.5% at 0.95). Fixed in the round-7 rules.
+THRESHOLDS = (("pays (matches voice alone)", 0.85), ("carries ~30% of the travel", 0.90),
+              ("top of the curve (32.5% of the travel)", 0.95))
+
+
+def _f(value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def pct(x: float, digits: int = 0) -> str:
+    return "–" if math.isnan(x) else f"{100 * x:.{digits}f}%"
+
+
+def cell_line(name: str, folders: list[str], limit: float) -> str:
+    """One row: pooled over the folders' sweep.csv, with the summary's honest figures (one folder)
+    or the episode means (several)."""
+    rows = rows_of(folders)
+    out = []
+    for c in pooled(rows, limit):
+        cell_rows = [r for r in rows if float(r["ka"]) == c["ka"] and float(r["kh"]) == c["kh"]]
+        mi = [_f(r["itr_mi_bits_per_min"]) for r in cell_rows]
+        mi = [x for x in mi if not math.isnan(x)]
+        shares = [_f(r["decoder_travel_share"]) for r in cell_rows]
+        shares = [x for x in shares if not math.isnan(x)]
+        extra = ""
+        if len(folders) == 1 and (Path(folders[0]) / "summary.json").exists():
+            s = json.loads((Path(folders[0]) / "summary.json").read_text())
+            cell = next(x for x in s["cells"] if x["ka"] == c["ka"] and x["kh"] == c["kh"])
+            extra = (f" | {pct(cell['decoder_travel_share'], 1)} [{pct(cell['decoder_travel_share_ci_low'], 1)}, "
+                     f"{pct(cell['decoder_travel_share_ci_high'], 1)}] | "
+                     f"{cell['itr_mi_bits_per_min']:.2f} [{cell['itr_mi_ci_low']:.2f}, {cell['itr_mi_ci_high']:.2f}]"
+                     f" (pooled {cell['itr_mi_pooled_bits_per_min']:.2f}) | "
+                     + ("–" if c["ka"] == 0 else f"{cell['hitl_gain_points']:+.1f} [{cell['hitl_gain_ci_low']:+.1f}, "
+                        f"{cell['hitl_gain_ci_high']:+.1f}]")
+                     + f" | {cell['false_movements_per_min']:.2f} | {_f(cell['balanced_online_accuracy']):.3f} | "
+                       f"{_f(cell['movement_recall']):.3f}")
+        else:
+            extra = (f" | {pct(sum(shares) / len(shares), 1) if shares else '–'} | "
+                     f"{(sum(mi) / len(mi)) if mi else math.nan:.2f} | "
+                     + ("–" if c["ka"] == 0 else f"{c['hitl']:+.1f}")
+                     + f" | {c['fm_per_min']:.2f} | | ")
+        out.append(f"| {name} (K_a {c['ka']:g}, K_h {c['kh']:g}) | {c['n']} | "
+                   f"{pct(c['success'], 1)} [{pct(c['ci'][0], 1)}, {pct(c['ci'][1], 1)}] | "
+                   f"{c['median_s']:.1f} s | {pct(c['share'], 1)}{extra} |")
+    return "\n".join(out)
+
+
+CELL_HEAD = ("| run (cell) | episodes | success within 30 s [Wilson 95%] | median time | decoder share, "
+             "pooled | decoder share, episode mean [bootstrap 95%] | MI bit rate, bits/min [95%] | "
+             "HITL gain, points [95%] | false movements / min at rest | balanced online accuracy | "
+             "movement recall |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+
+
+def per_subject(cell: list[str], voice: list[str] | None, limit: float, names=None) -> str:
+    """Per subject: success within the limit and the decoder's share, and voice alone beside."""
+    def by_subject(folders):
+        groups = defaultdict(list)
+        for r in rows_of(folders):
+            groups[int(r["subject"])].append(r)
+        return groups
+
+    def ok(rs):
+        return sum(1 for r in rs if r["success"] in ("True", "true", "1")
+                   and _f(r["time_to_grasp_s"]) <= limit)
+
+    dec, alone = by_subject(cell), by_subject(voice) if voice else {}
+    lines = ["| subject | decoder cell: success [Wilson 95%] | decoder share (pooled; episode max) | "
+             "median time | voice alone: success | median time | EEG pays? |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for subject in sorted(dec):
+        rs = dec[subject]
+        k, n = ok(rs), len(rs)
+        lo, hi = wilson_interval(k, n)
+        d = sum(max(0.0, _f(r["decoder_travel_rad"])) for r in rs)
+        tot = d + sum(_f(r["voice_travel_rad"]) + _f(r["pose_travel_rad"]) for r in rs)
+        mx = max(_f(r["decoder_travel_share"]) for r in rs)
+        times = sorted(_f(r["time_to_grasp_s"]) for r in rs if _f(r["time_to_grasp_s"]) <= limit)
+        med = times[len(times) // 2] if times else math.nan
+        label = names[subject] if names else str(subject)
+        va = alone.get(subject, [])
+        if va:
+            kv = ok(va)
+            vt = sorted(_f(r["time_to_grasp_s"]) for r in va if _f(r["time_to_grasp_s"]) <= limit)
+            vmed = vt[len(vt) // 2] if vt else math.nan
+            pays = ("yes" if k >= kv and med <= vmed and tot > 0 and d / tot >= 0.3 else
+                    "no" if tot == 0 or d / tot < 0.05 else "partly")
+            va_txt = f"{kv}/{len(va)} | {vmed:.1f} s"
+        else:
+            va_txt, pays = "– | –", "(no voice alone)"
+        lines.append(f"| {label} | {k}/{n} ({pct(k / n)}) [{pct(lo)}, {pct(hi)}] | "
+                     f"{pct(d / tot if tot else math.nan, 1)}; {pct(mx)} | {med:.1f} s | {va_txt} | {pays} |")
+    return "\n".join(lines)
+
+
+def forty_nine() -> str:
+    """The 49 development subjects' measured accuracies against the curve's thresholds."""
+    trial = json.loads(TRIAL_FILE.read_text())["models"][TRIAL_MODEL]["per_subject"]
+    window = json.loads(WINDOW_FILE.read_text())["models"][WINDOW_MODEL]["per_subject"]
+    fits = json.loads(FIT_FILE.read_text())["fits"]
+    subjects = sorted(trial)
+    acc_t = {s: float(trial[s]["accuracy"]) for s in subjects}
+    acc_w = {s: float(window[s]) for s in subjects if s in window}
+    out = [f"49 development subjects (n = {len(subjects)}): per 4 s trial ({TRIAL_FILE}, {TRIAL_MODEL}, "
+           f"30 test trials each), per 1.2 s window ({WINDOW_FILE}, {WINDOW_MODEL}, no calibration).", ""]
+    out.append("| threshold on the curve (its x: balanced 3-class accuracy of the 15 Hz decision stream) | "
+               "subjects past it, per trial (optimistic placement) | per window (optimistic) | "
+               "points to go, per trial: median (best subject) | per window: median (best) |")
+    out.append("| --- | --- | --- | --- | --- |")
+    for label, x in THRESHOLDS:
+        nt = sum(1 for a in acc_t.values() if a >= x)
+        nw = sum(1 for a in acc_w.values() if a >= x)
+        gt = sorted(max(0.0, x - a) for a in acc_t.values())
+        gw = sorted(max(0.0, x - a) for a in acc_w.values())
+        out.append(f"| {label}: {x:.2f} | {nt} of {len(acc_t)} | {nw} of {len(acc_w)} | "
+                   f"{100 * gt[len(gt) // 2]:.1f} ({100 * gt[0]:.1f}) | {100 * gw[len(gw) // 2]:.1f} ({100 * gw[0]:.1f}) |")
+    out.append(f"| 50% of the travel (item 5's synthetic goal) | not on the curve: 32.5% at 0.95 | | | |")
+    out += ["", "Anchor: the five replayed subjects, whose decoders were measured on the curve's own "
+            "measure (item 4's fit: R04 bundle streamed on R08 + R12 at the 5% operating point):", "",
+            "| subject | per trial (transfer calibration) | per window (cross-subject) | on the curve's x, "
+            "measured (R04 bundle, 5% point) | points to 0.85 on the curve's x |", "| --- | --- | --- | --- | --- |"]
+    for s in ("S002", "S003", "S004", "S005", "S006"):
+        stream = float(fits[s]["knob_curve"][0][1])
+        t = f"{acc_t[s]:.3f}" if s in acc_t else "(not among the 49)"
+        w = f"{acc_w[s]:.3f}" if s in acc_w else "–"
+        out.append(f"| {s} | {t} | {w} | {stream:.3f} | {100 * (0.85 - stream):.1f} |")
+    ranked = sorted(acc_t.items(), key=lambda kv: -kv[1])
+    out += ["", "Per subject, per trial (30 test trials each), best first: " + "; ".join(
+        f"{s} {a:.2f}" for s, a in ranked)]
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cell", nargs="*", default=[], help="the synthetic cell's run folder(s)")
+    p.add_argument("--voice", nargs="*", default=[], help="voice alone on the same seeds")
+    p.add_argument("--replay", nargs="*", default=[], help="the replay cell's block folders")
+    p.add_argument("--replay-voice", nargs="*", default=[])
+    p.add_argument("--limit", type=float, default=30.0)
+    p.add_argument("--out", type=Path, help="also write the tables here (markdown)")
+    args = p.parse_args(argv)
+    parts = []
+    runs = [("synthetic, fixed cell", args.cell), ("synthetic, voice alone", args.voice),
+            ("replay, fixed cell", args.replay), ("replay, voice alone", args.replay_voice)]
+    if any(f for _, f in runs):
+        parts += ["## The cell", "", CELL_HEAD]
+        parts += [cell_line(name, folders, args.limit) for name, folders in runs if folders]
+    if args.cell:
+        parts += ["", "## Synthetic cohort, per subject (the same seeds)", "",
+                  per_subject(args.cell, args.voice, args.limit)]
+    if args.replay:
+        parts += ["", "## Replay, per subject", "",
+                  per_subject(args.replay, args.replay_voice, args.limit,
+                              names=["S002", "S003", "S004", "S005", "S006"])]
+    parts += ["", "## The 49 development subjects on the decoder-quality curve (a projection)", "",
+              forty_nine()]
+    text = "\n".join(parts) + "\n"
+    print(text)
+    if args.out:
+        args.out.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -85,6 +85,43 @@ CELL_HEAD = ("| run (cell) | episodes | success within 30 s [Wilson 95%] | media
              "movement recall |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
 
 
+def _ok(row, limit: float) -> bool:
+    return row["success"] in ("True", "true", "1") and _f(row["time_to_grasp_s"]) <= limit
+
+
+def seed_cluster_interval(folders: list[str], limit: float, n_boot: int = 4000) -> tuple:
+    """Success within the limit, 95% bootstrap over seeds: the subjects of one seed share its
+    voice and user draws (with K_a = 0 every subject of a seed is the same episode), so the
+    seed, not the episode, is the independent unit."""
+    import numpy as np
+
+    by_seed = defaultdict(list)
+    for r in rows_of(folders):
+        by_seed[r["seed"]].append(1.0 if _ok(r, limit) else 0.0)
+    groups = [np.array(v) for v in by_seed.values()]
+    rng = np.random.default_rng(0)
+    stats = []
+    for _ in range(n_boot):
+        pick = rng.integers(0, len(groups), len(groups))
+        stats.append(np.concatenate([groups[i] for i in pick]).mean())
+    return len(groups), float(np.quantile(stats, 0.025)), float(np.quantile(stats, 0.975))
+
+
+def paired(cell: list[str], voice: list[str], limit: float) -> str:
+    """The same (seed, subject) with and without the decoder: grasps within the limit that only
+    one of them made, and McNemar's exact two-sided p."""
+    a = {(r["seed"], r["subject"]): _ok(r, limit) for r in rows_of(cell)}
+    b = {(r["seed"], r["subject"]): _ok(r, limit) for r in rows_of(voice)}
+    both = sorted(set(a) & set(b))
+    only_dec = sum(1 for k in both if a[k] and not b[k])
+    only_voice = sum(1 for k in both if b[k] and not a[k])
+    n = only_dec + only_voice
+    k = min(only_dec, only_voice)
+    p = min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n) if n else 1.0
+    return (f"paired on {len(both)} (seed, subject) pairs: grasped within {limit:g} s only with the decoder "
+            f"{only_dec}, only by voice alone {only_voice} (McNemar exact p = {p:.3g})")
+
+
 def per_subject(cell: list[str], voice: list[str] | None, limit: float, names=None) -> str:
     """Per subject: success within the limit and the decoder's share, and voice alone beside."""
     def by_subject(folders):
@@ -94,8 +131,7 @@ def per_subject(cell: list[str], voice: list[str] | None, limit: float, names=No
         return groups
 
     def ok(rs):
-        return sum(1 for r in rs if r["success"] in ("True", "true", "1")
-                   and _f(r["time_to_grasp_s"]) <= limit)
+        return sum(1 for r in rs if _ok(r, limit))
 
     dec, alone = by_subject(cell), by_subject(voice) if voice else {}
     lines = ["| subject | decoder cell: success [Wilson 95%] | decoder share (pooled; episode max) | "
@@ -177,6 +213,13 @@ def main(argv=None) -> int:
     if any(f for _, f in runs):
         parts += ["## The cell", "", CELL_HEAD]
         parts += [cell_line(name, folders, args.limit) for name, folders in runs if folders]
+        parts += [""] + [f"- {name}: success bootstrapped over its %d seeds [%.1f%%, %.1f%%]"
+                         % ((lambda n, lo, hi: (n, 100 * lo, 100 * hi))(*seed_cluster_interval(folders, args.limit)))
+                         for name, folders in runs if folders]
+        if args.cell and args.voice:
+            parts.append("- synthetic: " + paired(args.cell, args.voice, args.limit))
+        if args.replay and args.replay_voice:
+            parts.append("- replay: " + paired(args.replay, args.replay_voice, args.limit))
     if args.cell:
         parts += ["", "## Synthetic cohort, per subject (the same seeds)", "",
                   per_subject(args.cell, args.voice, args.limit)]

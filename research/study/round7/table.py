@@ -1,8 +1,12 @@
 """Round 7's tables (issue 17 item 5): the fixed cell against voice alone, per subject, and the
 49 development EEGMMIDB subjects placed on item 4's decoder-quality curve.
 
-    python -m research.study.round7.table --cell docs/results/study/round7/syn_cell \
-        --voice docs/results/study/round7/syn_voice --replay docs/results/study/round7/replay_b1 ...
+    python -m research.study.round7.table --synthetic docs/results/study/round7/syn_pooled \
+        --replay docs/results/study/round7/replay_pooled --best5 docs/results/study/round7/best5_pooled \
+        --out docs/results/study/round7/tables.md
+
+(each folder made by research/study/round7/pool.py: the decoder cell and voice alone of one
+scenario in one summary).
 
 Every figure comes from saved files: each run's sweep.csv / summary.json, the transfer-calibration
 run's per-subject scores (per 4 s trial, calibrated on R04, tested on R08 + R12), the 5-fold
@@ -27,6 +31,9 @@ TRIAL_MODEL = "ensemble_recentre_meta"  # the run's primary model, fixed before 
 WINDOW_FILE = Path("docs/results/eegmmidb49_loso5_window_es/results.json")
 WINDOW_MODEL = "ensemble"
 FIT_FILE = Path("brave_sim/sim/temporal_decoder_fit.json")
+#: the replay bundles' calibration trade-offs (R04 bundle streamed over R08 at 15 Hz), saved
+#: from make_replay_operating_points.py's operating_points.json
+OP_FILES = sorted(Path("docs/results/study/round7/bundles").glob("*operating_points*.json"))
 #: item 4's curve, read at its measured points (docs/study.md, "Decoder-quality curve"): the
 #: decoder matches that user's voice alone from 0.85, carries ~30% of the travel at 0.90, and
 #: 50% is reached nowhere on the curve (32.5% at 0.95). Fixed in the round-7 rules.
@@ -46,8 +53,8 @@ def pct(x: float, digits: int = 0) -> str:
 
 
 def cell_line(name: str, folders: list[str], limit: float) -> str:
-    """One row: pooled over the folders' sweep.csv, with the summary's honest figures (one folder)
-    or the episode means (several)."""
+    """One row per cell: pooled over the folders' sweep.csv, with the summary's honest figures
+    (one folder) or the episode means (several)."""
     rows = rows_of(folders)
     out = []
     for c in pooled(rows, limit):
@@ -89,7 +96,7 @@ def _ok(row, limit: float) -> bool:
     return row["success"] in ("True", "true", "1") and _f(row["time_to_grasp_s"]) <= limit
 
 
-def seed_cluster_interval(folders: list[str], limit: float, n_boot: int = 4000) -> tuple:
+def seed_cluster_interval(folders: list[str], limit: float, ka: float, n_boot: int = 4000) -> tuple:
     """Success within the limit, 95% bootstrap over seeds: the subjects of one seed share its
     voice and user draws (with K_a = 0 every subject of a seed is the same episode), so the
     seed, not the episode, is the independent unit."""
@@ -97,7 +104,8 @@ def seed_cluster_interval(folders: list[str], limit: float, n_boot: int = 4000) 
 
     by_seed = defaultdict(list)
     for r in rows_of(folders):
-        by_seed[r["seed"]].append(1.0 if _ok(r, limit) else 0.0)
+        if float(r["ka"]) == ka:
+            by_seed[r["seed"]].append(1.0 if _ok(r, limit) else 0.0)
     groups = [np.array(v) for v in by_seed.values()]
     rng = np.random.default_rng(0)
     stats = []
@@ -107,11 +115,12 @@ def seed_cluster_interval(folders: list[str], limit: float, n_boot: int = 4000) 
     return len(groups), float(np.quantile(stats, 0.025)), float(np.quantile(stats, 0.975))
 
 
-def paired(cell: list[str], voice: list[str], limit: float) -> str:
+def paired(folders: list[str], limit: float) -> str:
     """The same (seed, subject) with and without the decoder: grasps within the limit that only
     one of them made, and McNemar's exact two-sided p."""
-    a = {(r["seed"], r["subject"]): _ok(r, limit) for r in rows_of(cell)}
-    b = {(r["seed"], r["subject"]): _ok(r, limit) for r in rows_of(voice)}
+    rows = rows_of(folders)
+    a = {(r["seed"], r["subject"]): _ok(r, limit) for r in rows if float(r["ka"]) > 0}
+    b = {(r["seed"], r["subject"]): _ok(r, limit) for r in rows if float(r["ka"]) == 0}
     both = sorted(set(a) & set(b))
     only_dec = sum(1 for k in both if a[k] and not b[k])
     only_voice = sum(1 for k in both if b[k] and not a[k])
@@ -122,18 +131,19 @@ def paired(cell: list[str], voice: list[str], limit: float) -> str:
             f"{only_dec}, only by voice alone {only_voice} (McNemar exact p = {p:.3g})")
 
 
-def per_subject(cell: list[str], voice: list[str] | None, limit: float, names=None) -> str:
+def per_subject(folders: list[str], limit: float, names=None) -> str:
     """Per subject: success within the limit and the decoder's share, and voice alone beside."""
-    def by_subject(folders):
+    def by_subject(with_decoder: bool):
         groups = defaultdict(list)
         for r in rows_of(folders):
-            groups[int(r["subject"])].append(r)
+            if (float(r["ka"]) > 0) == with_decoder:
+                groups[int(r["subject"])].append(r)
         return groups
 
     def ok(rs):
         return sum(1 for r in rs if _ok(r, limit))
 
-    dec, alone = by_subject(cell), by_subject(voice) if voice else {}
+    dec, alone = by_subject(True), by_subject(False)
     lines = ["| subject | decoder cell: success [Wilson 95%] | decoder share (pooled; episode max) | "
              "median time | voice alone: success | median time | EEG pays? |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for subject in sorted(dec):
@@ -192,6 +202,23 @@ def forty_nine() -> str:
         t = f"{acc_t[s]:.3f}" if s in acc_t else "(not among the 49)"
         w = f"{acc_w[s]:.3f}" if s in acc_w else "–"
         out.append(f"| {s} | {t} | {w} | {stream:.3f} | {100 * (0.85 - stream):.1f} |")
+    ops = {}
+    for f in OP_FILES:
+        ops.update(json.loads(f.read_text()))
+    if ops:
+        out += ["", "On the curve's x from each deployed bundle's own calibration trade-off (R04 bundle "
+                "streamed over R08 at its 5% operating point; balanced 3-class accuracy approximated as "
+                "(2 x imagery decisions with the cued label + rest decisions that stay still) / 3, left and "
+                "right pooled): every subject whose R04 bundle was built in round 7.", "",
+                "| subject | per trial (transfer calibration) | imagery decisions following the cue | rest decisions "
+                "moving | on the curve's x (approx.) | points to 0.85 | item 4's fit (R08 + R12) |",
+                "| --- | --- | --- | --- | --- | --- | --- |"]
+        for s_, rec in sorted(ops.items(), key=lambda kv: -acc_t.get(kv[0], 0)):
+            pick = rec["picked"]
+            x = (2 * float(pick["imagery_recall"]) + 1 - float(pick["rest_false_movement"])) / 3
+            fit = f"{float(fits[s_]['knob_curve'][0][1]):.3f}" if s_ in fits else "–"
+            out.append(f"| {s_} | {acc_t.get(s_, math.nan):.3f} | {100 * float(pick['imagery_recall']):.1f}% | "
+                       f"{100 * float(pick['rest_false_movement']):.1f}% | {x:.3f} | {100 * (0.85 - x):.1f} | {fit} |")
     ranked = sorted(acc_t.items(), key=lambda kv: -kv[1])
     out += ["", "Per subject, per trial (30 test trials each), best first: " + "; ".join(
         f"{s} {a:.2f}" for s, a in ranked)]
@@ -200,33 +227,29 @@ def forty_nine() -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--cell", nargs="*", default=[], help="the synthetic cell's run folder(s)")
-    p.add_argument("--voice", nargs="*", default=[], help="voice alone on the same seeds")
-    p.add_argument("--replay", nargs="*", default=[], help="the replay cell's block folders")
-    p.add_argument("--replay-voice", nargs="*", default=[])
+    p.add_argument("--synthetic", type=Path, help="the pooled synthetic folder (decoder cell + voice alone)")
+    p.add_argument("--replay", type=Path, help="the pooled replay folder (S002-S006)")
+    p.add_argument("--best5", type=Path, help="the pooled addendum folder (S007, S015, S042, S029, S049)")
     p.add_argument("--limit", type=float, default=30.0)
     p.add_argument("--out", type=Path, help="also write the tables here (markdown)")
     args = p.parse_args(argv)
+    runs = [("synthetic cohort", args.synthetic, None),
+            ("replay S002-S006", args.replay, ["S002", "S003", "S004", "S005", "S006"]),
+            ("replay, the per-trial best five", args.best5, ["S007", "S015", "S042", "S029", "S049"])]
+    runs = [r for r in runs if r[1]]
     parts = []
-    runs = [("synthetic, fixed cell", args.cell), ("synthetic, voice alone", args.voice),
-            ("replay, fixed cell", args.replay), ("replay, voice alone", args.replay_voice)]
-    if any(f for _, f in runs):
-        parts += ["## The cell", "", CELL_HEAD]
-        parts += [cell_line(name, folders, args.limit) for name, folders in runs if folders]
-        parts += [""] + [f"- {name}: success bootstrapped over its %d seeds [%.1f%%, %.1f%%]"
-                         % ((lambda n, lo, hi: (n, 100 * lo, 100 * hi))(*seed_cluster_interval(folders, args.limit)))
-                         for name, folders in runs if folders]
-        if args.cell and args.voice:
-            parts.append("- synthetic: " + paired(args.cell, args.voice, args.limit))
-        if args.replay and args.replay_voice:
-            parts.append("- replay: " + paired(args.replay, args.replay_voice, args.limit))
-    if args.cell:
-        parts += ["", "## Synthetic cohort, per subject (the same seeds)", "",
-                  per_subject(args.cell, args.voice, args.limit)]
-    if args.replay:
-        parts += ["", "## Replay, per subject", "",
-                  per_subject(args.replay, args.replay_voice, args.limit,
-                              names=["S002", "S003", "S004", "S005", "S006"])]
+    if runs:
+        parts += ["## The cell and voice alone", "", CELL_HEAD]
+        parts += [cell_line(name, [str(folder)], args.limit) for name, folder, _ in runs]
+        parts.append("")
+        for name, folder, _ in runs:
+            for ka in sorted({float(r["ka"]) for r in rows_of([folder])}):
+                n, lo, hi = seed_cluster_interval([folder], args.limit, ka)
+                parts.append(f"- {name}, K_a {ka:g}: success within {args.limit:g} s bootstrapped over its "
+                             f"{n} seeds [{100 * lo:.1f}%, {100 * hi:.1f}%]")
+            parts.append(f"- {name}: " + paired([folder], args.limit))
+    for name, folder, names in runs:
+        parts += ["", f"## {name}, per subject (the same seeds)", "", per_subject([folder], args.limit, names)]
     parts += ["", "## The 49 development subjects on the decoder-quality curve (a projection)", "",
               forty_nine()]
     text = "\n".join(parts) + "\n"

@@ -194,10 +194,11 @@ def summarize(rows: list[dict], limit_s: float | None = None, extra: dict | None
         "cells": cells,
     }
     decoder_cells = [c for c in cells if c["ka"] > 0]
-    if best["ka"] == 0 and decoder_cells:
+    if decoder_cells:
         # K_a = 0 moves nothing by the decoder, so it has no HITL gain: the best cell where the
-        # decoder does move the arm, with its gain, beside it
-        top = best_cell(decoder_cells)
+        # decoder does move the arm, with its gain, beside it (the best itself when its K_a > 0,
+        # so a one-cell sweep such as scenarios/brain_synthetic.toml's has it too)
+        top = best if best["ka"] > 0 else best_cell(decoder_cells)
         summary["best_with_decoder"] = {k: top[k] for k in (
             "ka", "kh", "success_rate", "ci_low", "ci_high", "median_time_s", "episodes",
             "hitl_gain_points", "hitl_gain_ci_low", "hitl_gain_ci_high", "online_accuracy",

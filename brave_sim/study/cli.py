@@ -176,7 +176,7 @@ def run_sweep_command(args) -> int:
         f"median time {best['median_time_s']:.1f} s; {gain}; {len(specs)} episodes in {wall:.0f} s")
     console.print(f"  at the best cell: {honest_line(best)}")
     top = summary.get("best_with_decoder")
-    if top:
+    if top and best["ka"] == 0:
         console.print(
             f"best with the decoder moving the arm: K_a={top['ka']:g} K_h={top['kh']:g}: success "
             f"{top['success_rate']:.0%} [{top['ci_low']:.0%}, {top['ci_high']:.0%}], HITL accuracy "

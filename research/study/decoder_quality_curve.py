@@ -57,7 +57,7 @@ def cell(summary: dict, ka: float, kh: float) -> dict:
 def point(args, label: str, extra: list[str], ka_grid: str) -> dict:
     """Pick on the pick seeds, confirm on the fresh seeds: one row of the table."""
     pick = sweep(args, f"pick_{label}", ka_grid, args.kh, args.pick_seeds, args.pick_base, extra)
-    # best_with_decoder is written only when the overall best is voice alone (K_a = 0)
+    # best_with_decoder: the best cell with K_a > 0 (the overall best when that has K_a > 0)
     best = pick["best"] if ka_grid == "0" else pick.get("best_with_decoder", pick["best"])
     fresh = sweep(args, f"fresh_{label}", f"{best['ka']:g}", f"{best['kh']:g}", args.fresh_seeds,
                   args.fresh_base, extra)

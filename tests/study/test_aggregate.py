@@ -97,7 +97,8 @@ def test_outcomes_name_how_episodes_ended():
 
 def test_voice_alone_best_names_the_best_decoder_cell_beside_it(tmp_path):
     """When K_a = 0 wins, summary.json also names the best cell where the decoder moves the
-    arm, with its HITL gain, and the HITL plot is drawn for that cell."""
+    arm, with its HITL gain, and the HITL plot is drawn for that cell; when a decoder cell wins
+    it is its own best_with_decoder (the key a one-cell item-5 sweep is read by)."""
     rows = fake_rows(np.random.default_rng(1))
     for i, seed in enumerate(range(6)):  # a voice-alone cell that always grasps fast
         rows.append({"index": 100 + i, "ka": 0.0, "kh": 0.05, "seed": seed, "subject": 1,
@@ -110,7 +111,11 @@ def test_voice_alone_best_names_the_best_decoder_cell_beside_it(tmp_path):
     assert summary["hitl_accuracy_plot_cell"] == {"ka": top["ka"], "kh": top["kh"]}
     assert (tmp_path / "hitl_accuracy.png").is_file()
     plain = summarize(fake_rows(np.random.default_rng(1)), 30.0)
-    assert "best_with_decoder" not in plain
+    assert plain["best"]["ka"] > 0  # the decoder's best is the best itself
+    assert {k: plain["best_with_decoder"][k] for k in ("ka", "kh", "success_rate", "decoder_travel_share")} \
+        == {k: plain["best"][k] for k in ("ka", "kh", "success_rate", "decoder_travel_share")}
+    voice_only = summarize([r for r in rows if r["ka"] == 0.0], 30.0)
+    assert "best_with_decoder" not in voice_only
 
 
 def test_cells_carry_the_honest_figures_pooled_and_averaged():

@@ -42,9 +42,8 @@ def main(argv=None) -> int:
         for name in ("summary.json", "sweep.csv"):
             shutil.copy(Path(tmp) / name, args.out / name)
     top = summary.get("best_with_decoder") or summary["best"]
-    print(f"{len(rows)} episodes, {len(summary['cells'])} cells; best_with_decoder K_a {top['ka']:g} "
-          f"K_h {top['kh']:g}: success {top['success_rate']:.3f}, decoder_travel_share "
-          f"{top['decoder_travel_share']:.4f}")
+    figures = {key: top[key] for key in ("ka", "kh", "success_rate", "decoder_travel_share")}
+    print(f"{len(rows)} episodes, {len(summary['cells'])} cells; best_with_decoder {figures}")
     return 0
 
 

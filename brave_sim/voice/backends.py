@@ -180,7 +180,8 @@ class Whisper:
         return word, float(np.exp(logprob))
 
 
-BACKENDS = ("kws", "embed", "embed-sc", "embed-sc-dev", "fusion", "fusion-embed", "fusion-whisper", "pocketsphinx",
+BACKENDS = ("kws", "embed", "embed-sc", "embed-sc-dev", "fusion", "fusion-embed", "fusion-sc-dev", "fusion-whisper",
+            "pocketsphinx",
             "pocketsphinx-plain", "whisper")
 
 
@@ -202,6 +203,9 @@ def make_backend(name: str, words, model_dir=None):
     if name == "fusion-embed":
         from brave_sim.voice.fusion_embed import EmbedKwsFusion
         return EmbedKwsFusion(words, model_dir)
+    if name == "fusion-sc-dev":
+        from brave_sim.voice.fusion_sc_dev import ScDevKwsFusion
+        return ScDevKwsFusion(words, model_dir)
     if name == "fusion-whisper":
         from brave_sim.voice.fusion_whisper import WhisperFusion
         return WhisperFusion(words, model_dir)

@@ -96,33 +96,35 @@ class EmbedKwsFusion(FusedWordDecision):
 
     name = "fusion-embed"
     split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+    meta_file = META_FILE
+    recipe = "python -m research.voice.fusion_embed_cv --export"
 
     def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
                  embed_dir: str | os.PathLike | None = None):
         from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
 
         model_dir = Path(model_dir) if model_dir else FUSION_EMBED_DIR
-        meta_path = model_dir / META_FILE
+        meta_path = model_dir / self.meta_file
         if not meta_path.is_file():
-            raise BraveError(f"no fusion-embed model in {model_dir} "
-                             "(train one: python -m research.voice.fusion_embed_cv --export).")
+            raise BraveError(f"no {self.name} model in {model_dir} (train one: {self.recipe}).")
         self.meta = json.loads(meta_path.read_text())
-        if file_sha256(model_dir / NETS_FILE) != self.meta["sha256"][NETS_FILE]:
-            raise BraveError(f"{model_dir / NETS_FILE} does not match the hash in {META_FILE}; "
-                             "retrain or restore the fusion-embed model.")
+        nets = model_dir / self.meta.get("network", NETS_FILE)   # a path relative to the model folder
+        if not nets.is_file() or file_sha256(nets) != self.meta["sha256"].get(self.meta.get("network", NETS_FILE)):
+            raise BraveError(f"{nets} does not match the hash in {self.meta_file}; "
+                             f"retrain or restore the {self.name} model.")
         embed_dir = Path(embed_dir) if embed_dir else EMBED_DIR
         if file_sha256(embed_dir / WEIGHTS_FILE) != self.meta["sha256"]["embed_head"]:
-            raise BraveError(f"the embed head in {embed_dir} is not the one fusion-embed was trained beside; "
-                             "retrain fusion-embed (python -m research.voice.fusion_embed_cv --export).")
+            raise BraveError(f"the embed head in {embed_dir} is not the one {self.name} was trained beside; "
+                             f"retrain {self.name} ({self.recipe}).")
         if tuple(self.meta["classifier"]["feature_names"]) != FEATURE_NAMES:
-            raise BraveError("the fusion-embed model was trained on other features; retrain it.")
+            raise BraveError(f"the {self.name} model was trained on other features; retrain it.")
         self.classes: list[str] = list(self.meta["classes"])
         self.model = FusionModel.from_dict(self.meta["classifier"], FEATURE_NAMES)
         self.threshold = self.model.threshold if threshold is None else float(threshold)
         self.embed = EmbedSpotter(embed_dir)
         if list(self.embed.classes) != self.classes:
-            raise BraveError("the embed head's classes differ from fusion-embed's; retrain fusion-embed.")
-        self._nets = cpu_session(model_dir / NETS_FILE)
+            raise BraveError(f"the embed head's classes differ from {self.name}'s; retrain {self.name}.")
+        self._nets = cpu_session(nets)
         self._ignore = set(self.words) - set(words) if words is not None else set()
 
     def kws_probabilities(self, samples: np.ndarray) -> np.ndarray:

@@ -156,7 +156,7 @@ def _full(proba_passed: np.ndarray, passed: np.ndarray) -> np.ndarray:
     return full
 
 
-def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
+def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None, must_be_cached: bool = False):
     """fit_heads with the variant's settings; with fit_cache, each piece (a fold, or the final
     head) is kept as npz, so the pieces can be fitted by separate processes at once."""
     hidden, epochs, dropout, wd, uw = VARIANTS[name]
@@ -164,6 +164,8 @@ def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
     if path is not None and path.exists():
         z = dict(np.load(path, allow_pickle=False))
         return z.pop("mean"), z.pop("std"), [z]
+    if must_be_cached:
+        raise SystemExit(f"no cached fit {path}; run train_embed_sc first")
     mean, std, members = fit_heads(xs, ys, "mlp", hidden, epochs, 1, seed, dropout, wd, unknown_weight=uw,
                                    batch=BATCH)
     members = [as_stored(m) for m in members]
@@ -171,6 +173,49 @@ def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez(path, mean=mean, std=std, **members[0])
     return mean, std, members
+
+
+def training_folds(clips, folds: int, seed: int) -> np.ndarray:
+    """Each row's speaker-grouped fold over the training speakers (-1: a validation speaker)."""
+    split = np.array([c.split for c in clips])
+    speaker = np.array([c.speaker for c in clips])
+    ids = sorted(set(speaker[split == "training"]))
+    fold_of = {s: i % folds for i, s in enumerate(np.random.default_rng(seed).permutation(ids))}
+    return np.array([fold_of.get(s, -1) for s in speaker])
+
+
+def out_of_fold_probabilities(name, x, y, clips, passed, ex, ey, folds: int, seed: int, log,
+                              fit_cache: Path | None = None, must_be_cached: bool = False):
+    """(out-of-fold probabilities of the training rows, their unheard-word mask, the final head's
+    probabilities of the validation rows, the final head): fold k's head never hears fold k's
+    speakers nor NEGATIVE_WORDS[k]; VAD-stopped rows are all `_silence_`. must_be_cached: use
+    fit_cache's heads only (a SystemExit instead of fitting on rows the caller changed)."""
+    split = np.array([c.split for c in clips])
+    word = np.array([c.word for c in clips])
+    tr = np.flatnonzero(split == "training")
+    fit_rows = np.flatnonzero((split == "training") | (split == AUG_SPLIT))
+    fold = training_folds(clips, folds, seed)
+    oof = np.zeros((len(clips), len(CLASSES)), np.float32)
+    unheard = np.zeros(len(clips), bool)
+    for k in range(folds):
+        drop = NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)]
+        fit = fit_rows[(fold[fit_rows] != k) & (word[fit_rows] != drop)]
+        t0 = time.perf_counter()
+        mean, std, members = _fit(name, str(k), np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]),
+                                  seed, fit_cache, must_be_cached)
+        rows = tr[fold[tr] == k]
+        oof[rows] = predict(mean, std, members, "mlp", x[0, rows])
+        unheard[rows[word[rows] == drop]] = True
+        log(f"  {name} fold {k} (no {drop}): {len(fit)} real rows ({time.perf_counter() - t0:.0f} s)")
+    oof[~passed] = 0.0                       # the VAD stopped it: rejected
+    oof[~passed, CLASSES.index(SILENCE)] = 1.0
+    mean, std, members = _fit(name, "final", np.concatenate([x[:, fit_rows], ex], 1),
+                              np.concatenate([y[fit_rows], ey]), seed, fit_cache, must_be_cached)
+    va = np.flatnonzero(split == "validation")
+    pv = predict(mean, std, members, "mlp", x[0, va])
+    pv[~passed[va]] = 0.0
+    pv[~passed[va], CLASSES.index(SILENCE)] = 1.0
+    return oof, unheard, pv, (mean, std, members)
 
 
 def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed: int, log,
@@ -181,40 +226,20 @@ def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed
     their other speech, scored out of fold / on validation, is one more pool for the threshold.
     Rows of split AUG_SPLIT are fitted on (in their speaker's fold) but never scored."""
     split = np.array([c.split for c in clips])
-    speaker = np.array([c.speaker for c in clips])
     word = np.array([c.word for c in clips])
     tr = np.flatnonzero(split == "training")
-    fit_rows = np.flatnonzero((split == "training") | (split == AUG_SPLIT))
-    ids = sorted(set(speaker[tr]))
-    fold_of = {s: i % folds for i, s in enumerate(np.random.default_rng(seed).permutation(ids))}
-    fold = np.array([fold_of.get(s, -1) for s in speaker])
-    oof = np.zeros((len(clips), len(CLASSES)), np.float32)
-    unheard = np.zeros(len(clips), bool)
     dev = np.zeros(len(clips), bool) if dev is None else np.asarray(dev, bool)
     if only_fit is not None:
+        fold = training_folds(clips, folds, seed)
+        fit_rows = np.flatnonzero((split == "training") | (split == AUG_SPLIT))
         k = None if only_fit == "final" else int(only_fit)
         fit = fit_rows if k is None else fit_rows[(fold[fit_rows] != k)
                                                   & (word[fit_rows] != NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)])]
         _fit(name, only_fit, np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]), seed, fit_cache)
         return None
-    for k in range(folds):
-        drop = NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)]
-        fit = fit_rows[(fold[fit_rows] != k) & (word[fit_rows] != drop)]
-        t0 = time.perf_counter()
-        mean, std, members = _fit(name, str(k), np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]),
-                                  seed, fit_cache)
-        rows = tr[fold[tr] == k]
-        oof[rows] = predict(mean, std, members, "mlp", x[0, rows])
-        unheard[rows[word[rows] == drop]] = True
-        log(f"  {name} fold {k} (no {drop}): {len(fit)} real rows ({time.perf_counter() - t0:.0f} s)")
-    oof[~passed] = 0.0                       # the VAD stopped it: rejected
-    oof[~passed, CLASSES.index(SILENCE)] = 1.0
-    mean, std, members = _fit(name, "final", np.concatenate([x[:, fit_rows], ex], 1),
-                              np.concatenate([y[fit_rows], ey]), seed, fit_cache)
+    oof, unheard, pv, (mean, std, members) = out_of_fold_probabilities(name, x, y, clips, passed, ex, ey, folds,
+                                                                        seed, log, fit_cache)
     va = np.flatnonzero(split == "validation")
-    pv = predict(mean, std, members, "mlp", x[0, va])
-    pv[~passed[va]] = 0.0
-    pv[~passed[va], CLASSES.index(SILENCE)] = 1.0
     pn = _full(predict(mean, std, members, "mlp", nx) if len(nx) else np.zeros((0, len(CLASSES))), npassed)
     neg = y == CLASSES.index(UNKNOWN)
     pools = [(oof[unheard], passed[unheard]), (pv[neg[va]], passed[va][neg[va]]), (pn, npassed)]

@@ -186,6 +186,25 @@ def cohort_from(ev: dict, per_word: int = COHORT_PER_WORD, seed: int = 9) -> tup
     return pooled(ev["windows"][rows], settings), ev["label"][rows]
 
 
+#: round 10: the space the clips are compared in ("embedding": the speech embedding's windows;
+#: "embed-sc-dev": that head's 512 hidden units; research only, a method file names its space)
+SPACE = "embedding"
+
+
+def head_space(ev: dict) -> dict:
+    """The clips as embed-sc-dev's hidden layer sees them: (n, 1, 512) ReLU units of the standardised,
+    flattened windows; one "window", so enrolled.pooled standardises and norms the units as it does
+    the embedding. The head was fitted on all five tuning words (yes/no/up/down as commands, bed as
+    `_unknown_`) and on cat/left/right/stop/go, so tuning and most measured words are in-sample for it."""
+    from brave_sim.voice.embed import EMBED_SC_DEV_DIR, EmbedHead
+
+    head = EmbedHead(EMBED_SC_DEV_DIR)
+    m = head.members[0]
+    x = ((np.asarray(ev["windows"], np.float32) - head.mean) / head.std).reshape(len(ev["windows"]), -1)
+    h = np.maximum(x @ m["w1"] + m["b1"], 0.0)
+    return {**ev, "windows": h[:, None, :].astype(np.float32)}
+
+
 def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = True) -> dict:
     """Statistics, per-k thresholds (2 % false accepts on the tuning words' other speech and
     noise) and per-k calibration, all from the tuning words and speakers; written to the package.
@@ -196,8 +215,10 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = T
     from brave_sim.voice.enrolled import METHOD_FILE, EnrolledWords
 
     ev, noise = tune_evidence()
+    if SPACE == "embed-sc-dev":
+        ev, noise = head_space(ev), head_space(noise)
     ok = ev["length"] > 0
-    flat = ev["windows"][ok].reshape(-1, 96)
+    flat = ev["windows"][ok].reshape(-1, ev["windows"].shape[-1])
     settings = {"mean": flat.mean(0).astype(np.float32), "std": flat.std(0).astype(np.float32)}
     if score == "loo":
         settings["score"] = "loo"
@@ -248,6 +269,9 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = T
             "target_false_accepts": TARGET_FA, "draws": draws,
             "mean": [round(float(v), 6) for v in settings["mean"]], "std": [round(float(v), 6) for v in settings["std"]],
             "threshold_by_k": threshold_by_k, "calibration_by_k": calibration_by_k, "tuning": tuning}
+    if SPACE != "embedding":
+        meta.update(space=SPACE, command=meta["command"] + f" --space {SPACE}",
+                    method=meta["method"].replace("speech-embedding windows", f"{SPACE} hidden units"))
     if score == "loo":
         meta.update(score="loo", command=meta["command"] + " --score loo",
                     method=meta["method"] + "; divided by the word's leave-one-out agreement (round 9)")
@@ -295,7 +319,7 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stric
     """The enrolment module alone: happy + 2 of cat/left/right/stop/go enrolled; the other three
     and the rare words are other speech; noise from the validation pool. `stricter` raises every
     threshold (for the operating curve only, read on this data: not a tuned setting)."""
-    acc, acc_happy, fa_speech, fa_noise = [], [], [], []
+    acc, acc_happy, fa_speech, fa_noise, fa_rare = [], [], [], [], []
     for _ in range(draws):
         enrolled = ["happy"] + list(rng.choice(NEW_WORDS[1:], 2, replace=False))
         picked, used = draw_enrolment(ev, enrolled, k, rng)
@@ -314,10 +338,12 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stric
         idx = np.where(keep & np.isin(ev["label"], others))[0]
         got, _, _ = decisions(m, ev, idx)
         fa_speech.append(float(np.mean([g is not None for g in got])))
+        rare = np.isin(ev["label"][idx], RARE_WORDS)        # round 10: words no head of the project heard
+        fa_rare.append(float(np.mean([g is not None for g, r in zip(got, rare) if r])))
         got, _, _ = decisions(m, noise, np.arange(len(noise["label"])))
         fa_noise.append(float(np.mean([g is not None for g in got])))
     return {"right": summary(acc), "right_happy": summary(acc_happy), "false_accepts_speech": summary(fa_speech),
-            "false_accepts_noise": summary(fa_noise)}
+            "false_accepts_noise": summary(fa_noise), "false_accepts_rare_words": summary(fa_rare)}
 
 
 def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) -> dict:
@@ -371,6 +397,8 @@ def confusions(ev, k: int, draws: int, rng, top: int = 10) -> dict:
 
 def measure(draws: int = 10, out_dir: Path = OUT) -> dict:
     ev, noise = measure_evidence()
+    if METHOD_PATH and json.loads(Path(METHOD_PATH).read_text()).get("space") == "embed-sc-dev":
+        ev, noise = head_space(ev), head_space(noise)
     rng = np.random.default_rng(2026)
     command = "python -m research.voice.enrol_eval --measure" + (
         f" --method {METHOD_PATH} --out {out_dir}" if METHOD_PATH else "")
@@ -452,11 +480,16 @@ def main() -> None:
                     help="the tuning's score rule (round 9: znorm / cmean against a cohort; cosine-split: the plain "
                          "rule on the same speakers, for the comparison)")
     ap.add_argument("--dry-run", action="store_true", help="with --export-method: print the tuning, write nothing")
+    ap.add_argument("--space", default="embedding", choices=("embedding", "embed-sc-dev"),
+                    help="round 10, --export-method: compare clips in embed-sc-dev's hidden layer (--dry-run or --method F)")
     ap.add_argument("--method", type=Path, default=None,
                     help="--export-method: write the method here instead of the package; --measure: read it from here")
     ap.add_argument("--out", type=Path, default=OUT, help="--measure: the results folder")
     args = ap.parse_args()
-    global METHOD_PATH
+    global METHOD_PATH, SPACE
+    if args.space != "embedding" and args.export_method and not (args.dry_run or args.method):
+        raise SystemExit("--space embed-sc-dev writes only to --method F (the package's method has no such space)")
+    SPACE = args.space
     if args.export_method:
         export_method(score=args.score, write=False if args.dry_run else (args.method or True))
     if args.measure:

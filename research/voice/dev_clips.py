@@ -50,9 +50,10 @@ def list_dev_clips(root: Path, split: dict, words) -> list[TrainClip]:
     return out
 
 
-def dev_features(root: Path, split_path: Path, cache: Path, n_aug: int, seed: int = 0):
+def dev_features(root: Path, split_path: Path, cache: Path, n_aug: int, seed: int = 0, one_clip: bool = False):
     """(1, n, windows, 96) float16 embeddings, the TrainClips (clean rows of every clip, then
-    n_aug augmented rows of each training-speaker clip, split AUG_SPLIT) and the VAD mask. Cached."""
+    n_aug augmented rows of each training-speaker clip, split AUG_SPLIT) and the VAD mask. Cached.
+    one_clip (round 10): every row embedded alone, as at run time (sc_features.embed_each)."""
     from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
     from brave_sim.voice.vad import SileroVAD
     from brave_sim.voice.vocabulary import DEFAULT
@@ -62,7 +63,7 @@ def dev_features(root: Path, split_path: Path, cache: Path, n_aug: int, seed: in
     clips = list_dev_clips(root, split, set(DEFAULT.words))
     aug_of = [c for c in clips if c.split == "training"]
     rows = clips + [TrainClip(c.path, c.label, c.word, c.speaker, AUG_SPLIT) for _ in range(n_aug) for c in aug_of]
-    path = cache / f"dev_a{n_aug}_s{seed}_{len(clips)}_{VERSION}.npz"
+    path = cache / f"dev_a{n_aug}_s{seed}_{len(clips)}_{VERSION}{'_one' if one_clip else ''}.npz"
     if path.exists():
         z = np.load(path, allow_pickle=False)
         return z["x"], rows, z["passed"]
@@ -75,9 +76,13 @@ def dev_features(root: Path, split_path: Path, cache: Path, n_aug: int, seed: in
         audio[c.path] = s if passed[c.path] else x
     aug = Augmenter(train_noise(root), np.random.default_rng(seed + 77))
     inputs = [fit_to_length(audio[c.path]) for c in clips] + [aug(audio[c.path]) for c in rows[len(clips):]]
-    emb = SpeechEmbedding()
-    x = np.concatenate([emb.embed(np.stack(inputs[i:i + 512])) for i in range(0, len(inputs), 512)])
-    x = x.astype(np.float16)[None]
+    if one_clip:
+        from research.voice.sc_features import embed_each
+        x = embed_each(inputs)[None]
+    else:
+        emb = SpeechEmbedding()
+        x = np.concatenate([emb.embed(np.stack(inputs[i:i + 512])) for i in range(0, len(inputs), 512)])
+        x = x.astype(np.float16)[None]
     ok = np.array([passed[c.path] for c in rows])
     cache.mkdir(parents=True, exist_ok=True)
     np.savez(path, x=x, passed=ok)

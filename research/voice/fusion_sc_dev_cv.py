@@ -70,18 +70,6 @@ def kws_net_probabilities(audio: list[np.ndarray], cache: Path, key: str) -> np.
     return p
 
 
-def speech_train_audio(data: Path, cache: Path, n: int, shards: int = 2) -> list[np.ndarray]:
-    """The VAD-trimmed speech_train utterances in list_train_clips order (sc_features' cache)."""
-    from research.voice.sc_features import trimmed_shard
-
-    order = np.concatenate([np.arange(n)[s::shards] for s in range(shards)])
-    flat = [a for s in range(shards) for a in trimmed_shard(data, cache, s, shards)[0]]
-    out = [None] * n
-    for i, a in zip(order, flat):
-        out[i] = a
-    return out
-
-
 def dev_audio(dclips) -> list[np.ndarray]:
     """The development clips' VAD-trimmed audio (the whole clip where the VAD stops it), as dev_clips."""
     from brave_sim.voice._audio import read_wav
@@ -93,21 +81,6 @@ def dev_audio(dclips) -> list[np.ndarray]:
         s = vad.trim(x)
         out.append(s if s is not None and len(s) > 0 else x)
     return out
-
-
-def single_clip_embeddings(audio: list[np.ndarray], cache: Path, key: str) -> np.ndarray:
-    """(n, windows, 96) each utterance embedded ALONE, as the back-end does at run time (cached).
-    The training caches embedded 512 clips per call, and openwakeword's melspectrogram model
-    scales by its whole input batch, so those rows differ from what one clip gives (round 10)."""
-    from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
-
-    path = cache / f"single_emb_{key}_{len(audio)}_v1.npz"
-    if path.exists():
-        return np.load(path, allow_pickle=False)["x"]
-    emb = SpeechEmbedding()
-    x = np.stack([emb.embed(fit_to_length(a)[None])[0] for a in audio]).astype(np.float16)
-    np.savez(path, x=x)
-    return x
 
 
 def net_of_fold(kws_p: np.ndarray, fold: np.ndarray, label: np.ndarray, classes: list[str]) -> dict[int, int]:
@@ -129,33 +102,34 @@ def build_pool(a, log):
     from research.voice._fusion_cv import CLASSES as KWS_CLASSES
     from research.voice._fusion_cv import speaker_folds
     from research.voice.dev_clips import AUG_SPLIT, dev_features
-    from research.voice.sc_features import DEFAULT_CACHE, load_features
+    from research.voice.sc_features import DEFAULT_CACHE, load_features, one_clip_embeddings, trimmed_audio
     from research.voice.train_embed import CLASSES, SPLIT_PATH
     from research.voice.train_embed_sc import espeak_rows, out_of_fold_probabilities
     from brave_sim.voice.dataset import load_split
 
     assert list(KWS_CLASSES) == list(CLASSES)
     cache = DEFAULT_CACHE
-    ex, ey = espeak_rows(1, 30, 2, cache, 0)
+    one = a.heads == "one-clip"      # heads fitted on one-clip rows (train_embed_sc --one-clip), never exported
+    ex, ey = espeak_rows(1, 30, 2, cache, 0, one)
     x, clips, passed = load_features(a.data, cache, 1, 2)
     n_st = len(clips)
-    dx, dclips, dpassed = dev_features(shared_data_dir() / "speech", SPLIT_PATH, cache, 3, 0)
+    dx, dclips, dpassed = dev_features(shared_data_dir() / "speech", SPLIT_PATH, cache, 3, 0, one)
     x, clips, passed = np.concatenate([x, dx], 1), clips + dclips, np.concatenate([passed, dpassed])
     y = np.array([CLASSES.index(c.label) for c in clips])
     split = np.array([c.split for c in clips])
     scored = np.flatnonzero(split != AUG_SPLIT)
     is_dev = np.arange(len(clips)) >= n_st
     dev_rows = scored[is_dev[scored]]
-    st_audio = speech_train_audio(a.data, cache, n_st)
+    st_audio = trimmed_audio(a.data, cache, n_st)
     d_audio = dev_audio([clips[i] for i in dev_rows])
     if a.embedding == "single":        # the scored rows as the back-end embeds them; fits stay as cached
         x = x.copy()
-        x[0, :n_st] = single_clip_embeddings(st_audio, cache, "st")
-        x[0, dev_rows] = single_clip_embeddings(d_audio, cache, "dev")
+        x[0, :n_st] = one_clip_embeddings(st_audio, cache, "st")
+        x[0, dev_rows] = one_clip_embeddings(d_audio, cache, "dev")
         log("scored rows re-embedded one clip at a time")
     log(f"rows {x.shape}; embed-sc-dev out of fold (cached fits)")
-    oof, unheard, pv, _ = out_of_fold_probabilities(HEAD_VARIANT, x, y, clips, passed, ex, ey, 2, 0, log, cache,
-                                                    must_be_cached=True)
+    oof, unheard, pv, _ = out_of_fold_probabilities(HEAD_VARIANT, x, y, clips, passed, ex, ey, 2, 0, log,
+                                                    cache / "one_clip" if one else cache, must_be_cached=True)
     emb = oof.copy()
     emb[split == "validation"] = pv
     # kws evidence
@@ -294,6 +268,9 @@ def main(argv=None) -> int:
     p.add_argument("--report", type=Path, default=None)
     p.add_argument("--embedding", choices=("single", "cached"), default="single",
                    help="score the clips' embeddings made one clip at a time (run time) or the batched caches")
+    p.add_argument("--heads", choices=("batched", "one-clip"), default="batched",
+                   help="embed-sc-dev's cached fits: the shipped recipe's (batched rows) or refitted on one-clip rows "
+                        "(train_embed_sc --with-dev 3 --one-clip; out-of-fold figures only, no export)")
     p.add_argument("--export", default=None, choices=VARIANTS)
     p.add_argument("--out", type=Path, default=None)
     a = p.parse_args(argv)
@@ -343,6 +320,8 @@ def main(argv=None) -> int:
     if a.report:
         a.report.parent.mkdir(parents=True, exist_ok=True)
         a.report.write_text(json.dumps(report, indent=1) + "\n")
+    if a.export and a.heads != "batched":
+        raise SystemExit("--export goes with the shipped head's fits (--heads batched)")
     if a.export:
         from research.voice.train_fusion import fit_classifier
         fit_mask = dev if a.export == "dev" else np.ones(len(rows), bool)

@@ -74,6 +74,34 @@ def embed_shard(data: Path, cache: Path, copy: int, shard: int, shards: int, see
     return path
 
 
+def trimmed_audio(data: Path, cache: Path, n: int, shards: int = 2) -> list[np.ndarray]:
+    """The VAD-trimmed speech_train utterances in list_train_clips order (sc_features' cache)."""
+    order = np.concatenate([np.arange(n)[s::shards] for s in range(shards)])
+    flat = [a for s in range(shards) for a in trimmed_shard(data, cache, s, shards)[0]]
+    out = [None] * n
+    for i, a in zip(order, flat):
+        out[i] = a
+    return out
+
+
+def embed_each(clips) -> np.ndarray:
+    """(n, windows, 96) float16, each clip (already centred) embedded ALONE, as every back-end does at
+    run time: openwakeword's melspectrogram model scales by its whole input batch, so a call on 512
+    clips gives each clip other numbers (round 10; the v1 caches here were made that way)."""
+    emb = SpeechEmbedding()
+    return np.stack([emb.embed(np.asarray(c)[None])[0] for c in clips]).astype(np.float16)
+
+
+def one_clip_embeddings(audio: list[np.ndarray], cache: Path, key: str) -> np.ndarray:
+    """embed_each of VAD-trimmed utterances centred in 1.5 s, cached under `key`."""
+    path = cache / f"single_emb_{key}_{len(audio)}_v1.npz"
+    if path.exists():
+        return np.load(path, allow_pickle=False)["x"]
+    x = embed_each([fit_to_length(a) for a in audio])
+    np.savez(path, x=x)
+    return x
+
+
 def load_features(data: Path, cache: Path, copies: int, shards: int):
     """(copies, n, windows, 96) embeddings in list_train_clips order, the clips, the VAD mask."""
     clips = list_train_clips(data, set(DEFAULT.words))

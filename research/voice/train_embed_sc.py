@@ -58,7 +58,8 @@ VARIANTS = {  # name: (hidden, epochs, dropout, weight_decay, unknown_weight); b
 BATCH = 256
 
 
-def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, seed: int = 0):
+def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, seed: int = 0,
+                one_clip: bool = False):
     """(copies, m, windows, 96) espeak-ng renders by the TRAIN voice variants (kws_split.json):
     every vocabulary word, and other words (train_kws's list + pocketsphinx's garbage words,
     minus the vocabulary and the reserved words) as `_unknown_`; plus noise-alone rows. Cached."""
@@ -67,7 +68,7 @@ def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, se
     from research.voice.train_embed import extra_other_words
     from research.voice.train_kws import ESPEAK_OTHER_WORDS, render_espeak
 
-    path = cache / f"espeak_rows_c{copies}_{per_word}_{other_per_word}_s{seed}_v1.npz"
+    path = cache / f"espeak_rows_c{copies}_{per_word}_{other_per_word}_s{seed}_v1{'_one' if one_clip else ''}.npz"
     if path.exists():
         z = np.load(path, allow_pickle=False)
         return z["x"], z["y"]
@@ -89,7 +90,11 @@ def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, se
     out = []
     for k in range(copies):
         clips = [fit_to_length(u) if k == 0 else aug(u) for u in xs] + [aug.silence() for _ in range(n_sil)]
-        out.append(np.concatenate([emb.embed(np.stack(clips[i:i + 512])) for i in range(0, len(clips), 512)]))
+        if one_clip:     # round 10: each alone, as at run time (sc_features.embed_each)
+            from research.voice.sc_features import embed_each
+            out.append(embed_each(clips))
+        else:
+            out.append(np.concatenate([emb.embed(np.stack(clips[i:i + 512])) for i in range(0, len(clips), 512)]))
     x = np.stack(out).astype(np.float16)
     cache.mkdir(parents=True, exist_ok=True)
     np.savez(path, x=x, y=labels)
@@ -329,6 +334,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=EMBED_SC_DIR)
     p.add_argument("--only-fit", default=None, help="fit one piece (a fold number or 'final') into the cache, then stop")
     p.add_argument("--report", type=Path, default=None, help="write every variant's figures (JSON) here")
+    p.add_argument("--one-clip", action="store_true",
+                   help="round 10: every row embedded alone, as at run time; fits kept under CACHE/one_clip")
     p.add_argument("--with-dev", type=int, default=None, metavar="N",
                    help="round 9: add the test folder's non-test speakers (dev_clips) with N augmented copies")
     a = p.parse_args(argv)
@@ -339,18 +346,26 @@ def main(argv=None) -> int:
     def log(msg):
         print(f"[{time.perf_counter() - t0:5.0f} s] {msg}", flush=True)
 
-    ex, ey = espeak_rows(a.copies, a.espeak_per_word, a.other_per_word, a.cache, a.seed)
+    ex, ey = espeak_rows(a.copies, a.espeak_per_word, a.other_per_word, a.cache, a.seed, a.one_clip)
     nx, npassed = noise_pool_rows(a.cache)
     if a.espeak_only:
         log(f"espeak+noise rows {ex.shape}, noise pool {int(npassed.sum())}/{len(npassed)} passed the VAD")
         return 0
     x, clips, passed = load_features(a.data, a.cache, a.copies, a.shards)
+    fit_cache = a.cache
+    if a.one_clip:
+        from research.voice.sc_features import one_clip_embeddings, trimmed_audio
+        if a.copies != 1:
+            raise SystemExit("--one-clip re-embeds the clean copy only: use --copies 1")
+        x = one_clip_embeddings(trimmed_audio(a.data, a.cache, len(clips), a.shards), a.cache, "st")[None]
+        fit_cache = a.cache / "one_clip"
     dev = np.zeros(len(clips), bool)
     if a.with_dev is not None:
         from research.voice.dev_clips import dev_features
         if a.copies != 1:
             raise SystemExit("--with-dev needs --copies 1 (the development rows carry their own augmented copies)")
-        dx, dclips, dpassed = dev_features(shared_data_dir() / "speech", SPLIT_PATH, a.cache, a.with_dev, a.seed)
+        dx, dclips, dpassed = dev_features(shared_data_dir() / "speech", SPLIT_PATH, a.cache, a.with_dev, a.seed,
+                                           a.one_clip)
         x, clips, passed = np.concatenate([x, dx], 1), clips + dclips, np.concatenate([passed, dpassed])
         dev = np.concatenate([dev, np.ones(len(dclips), bool)])
     y = np.array([CLASSES.index(c.label) for c in clips])
@@ -358,11 +373,11 @@ def main(argv=None) -> int:
     results = []
     for name in a.variants:
         if a.only_fit is not None:
-            run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache, a.only_fit,
+            run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, fit_cache, a.only_fit,
                         dev=dev)
             log(f"{name}: fitted piece {a.only_fit}")
             continue
-        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache,
+        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, fit_cache,
                                 dev=dev)
         results.append(res)
         o, v = res["out_of_fold"], res["validation"]

@@ -58,7 +58,8 @@ VARIANTS = {  # name: (hidden, epochs, dropout, weight_decay, unknown_weight); b
 BATCH = 256
 
 
-def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, seed: int = 0):
+def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, seed: int = 0,
+                one_clip: bool = False):
     """(copies, m, windows, 96) espeak-ng renders by the TRAIN voice variants (kws_split.json):
     every vocabulary word, and other words (train_kws's list + pocketsphinx's garbage words,
     minus the vocabulary and the reserved words) as `_unknown_`; plus noise-alone rows. Cached."""
@@ -67,7 +68,7 @@ def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, se
     from research.voice.train_embed import extra_other_words
     from research.voice.train_kws import ESPEAK_OTHER_WORDS, render_espeak
 
-    path = cache / f"espeak_rows_c{copies}_{per_word}_{other_per_word}_s{seed}_v1.npz"
+    path = cache / f"espeak_rows_c{copies}_{per_word}_{other_per_word}_s{seed}_v1{'_one' if one_clip else ''}.npz"
     if path.exists():
         z = np.load(path, allow_pickle=False)
         return z["x"], z["y"]
@@ -89,7 +90,11 @@ def espeak_rows(copies: int, per_word: int, other_per_word: int, cache: Path, se
     out = []
     for k in range(copies):
         clips = [fit_to_length(u) if k == 0 else aug(u) for u in xs] + [aug.silence() for _ in range(n_sil)]
-        out.append(np.concatenate([emb.embed(np.stack(clips[i:i + 512])) for i in range(0, len(clips), 512)]))
+        if one_clip:     # round 10: each alone, as at run time (sc_features.embed_each)
+            from research.voice.sc_features import embed_each
+            out.append(embed_each(clips))
+        else:
+            out.append(np.concatenate([emb.embed(np.stack(clips[i:i + 512])) for i in range(0, len(clips), 512)]))
     x = np.stack(out).astype(np.float16)
     cache.mkdir(parents=True, exist_ok=True)
     np.savez(path, x=x, y=labels)
@@ -156,7 +161,7 @@ def _full(proba_passed: np.ndarray, passed: np.ndarray) -> np.ndarray:
     return full
 
 
-def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
+def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None, must_be_cached: bool = False):
     """fit_heads with the variant's settings; with fit_cache, each piece (a fold, or the final
     head) is kept as npz, so the pieces can be fitted by separate processes at once."""
     hidden, epochs, dropout, wd, uw = VARIANTS[name]
@@ -164,6 +169,8 @@ def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
     if path is not None and path.exists():
         z = dict(np.load(path, allow_pickle=False))
         return z.pop("mean"), z.pop("std"), [z]
+    if must_be_cached:
+        raise SystemExit(f"no cached fit {path}; run train_embed_sc first")
     mean, std, members = fit_heads(xs, ys, "mlp", hidden, epochs, 1, seed, dropout, wd, unknown_weight=uw,
                                    batch=BATCH)
     members = [as_stored(m) for m in members]
@@ -171,6 +178,49 @@ def _fit(name, piece: str, xs, ys, seed: int, fit_cache: Path | None):
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez(path, mean=mean, std=std, **members[0])
     return mean, std, members
+
+
+def training_folds(clips, folds: int, seed: int) -> np.ndarray:
+    """Each row's speaker-grouped fold over the training speakers (-1: a validation speaker)."""
+    split = np.array([c.split for c in clips])
+    speaker = np.array([c.speaker for c in clips])
+    ids = sorted(set(speaker[split == "training"]))
+    fold_of = {s: i % folds for i, s in enumerate(np.random.default_rng(seed).permutation(ids))}
+    return np.array([fold_of.get(s, -1) for s in speaker])
+
+
+def out_of_fold_probabilities(name, x, y, clips, passed, ex, ey, folds: int, seed: int, log,
+                              fit_cache: Path | None = None, must_be_cached: bool = False):
+    """(out-of-fold probabilities of the training rows, their unheard-word mask, the final head's
+    probabilities of the validation rows, the final head): fold k's head never hears fold k's
+    speakers nor NEGATIVE_WORDS[k]; VAD-stopped rows are all `_silence_`. must_be_cached: use
+    fit_cache's heads only (a SystemExit instead of fitting on rows the caller changed)."""
+    split = np.array([c.split for c in clips])
+    word = np.array([c.word for c in clips])
+    tr = np.flatnonzero(split == "training")
+    fit_rows = np.flatnonzero((split == "training") | (split == AUG_SPLIT))
+    fold = training_folds(clips, folds, seed)
+    oof = np.zeros((len(clips), len(CLASSES)), np.float32)
+    unheard = np.zeros(len(clips), bool)
+    for k in range(folds):
+        drop = NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)]
+        fit = fit_rows[(fold[fit_rows] != k) & (word[fit_rows] != drop)]
+        t0 = time.perf_counter()
+        mean, std, members = _fit(name, str(k), np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]),
+                                  seed, fit_cache, must_be_cached)
+        rows = tr[fold[tr] == k]
+        oof[rows] = predict(mean, std, members, "mlp", x[0, rows])
+        unheard[rows[word[rows] == drop]] = True
+        log(f"  {name} fold {k} (no {drop}): {len(fit)} real rows ({time.perf_counter() - t0:.0f} s)")
+    oof[~passed] = 0.0                       # the VAD stopped it: rejected
+    oof[~passed, CLASSES.index(SILENCE)] = 1.0
+    mean, std, members = _fit(name, "final", np.concatenate([x[:, fit_rows], ex], 1),
+                              np.concatenate([y[fit_rows], ey]), seed, fit_cache, must_be_cached)
+    va = np.flatnonzero(split == "validation")
+    pv = predict(mean, std, members, "mlp", x[0, va])
+    pv[~passed[va]] = 0.0
+    pv[~passed[va], CLASSES.index(SILENCE)] = 1.0
+    return oof, unheard, pv, (mean, std, members)
 
 
 def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed: int, log,
@@ -181,40 +231,20 @@ def run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, folds: int, seed
     their other speech, scored out of fold / on validation, is one more pool for the threshold.
     Rows of split AUG_SPLIT are fitted on (in their speaker's fold) but never scored."""
     split = np.array([c.split for c in clips])
-    speaker = np.array([c.speaker for c in clips])
     word = np.array([c.word for c in clips])
     tr = np.flatnonzero(split == "training")
-    fit_rows = np.flatnonzero((split == "training") | (split == AUG_SPLIT))
-    ids = sorted(set(speaker[tr]))
-    fold_of = {s: i % folds for i, s in enumerate(np.random.default_rng(seed).permutation(ids))}
-    fold = np.array([fold_of.get(s, -1) for s in speaker])
-    oof = np.zeros((len(clips), len(CLASSES)), np.float32)
-    unheard = np.zeros(len(clips), bool)
     dev = np.zeros(len(clips), bool) if dev is None else np.asarray(dev, bool)
     if only_fit is not None:
+        fold = training_folds(clips, folds, seed)
+        fit_rows = np.flatnonzero((split == "training") | (split == AUG_SPLIT))
         k = None if only_fit == "final" else int(only_fit)
         fit = fit_rows if k is None else fit_rows[(fold[fit_rows] != k)
                                                   & (word[fit_rows] != NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)])]
         _fit(name, only_fit, np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]), seed, fit_cache)
         return None
-    for k in range(folds):
-        drop = NEGATIVE_WORDS[k % len(NEGATIVE_WORDS)]
-        fit = fit_rows[(fold[fit_rows] != k) & (word[fit_rows] != drop)]
-        t0 = time.perf_counter()
-        mean, std, members = _fit(name, str(k), np.concatenate([x[:, fit], ex], 1), np.concatenate([y[fit], ey]),
-                                  seed, fit_cache)
-        rows = tr[fold[tr] == k]
-        oof[rows] = predict(mean, std, members, "mlp", x[0, rows])
-        unheard[rows[word[rows] == drop]] = True
-        log(f"  {name} fold {k} (no {drop}): {len(fit)} real rows ({time.perf_counter() - t0:.0f} s)")
-    oof[~passed] = 0.0                       # the VAD stopped it: rejected
-    oof[~passed, CLASSES.index(SILENCE)] = 1.0
-    mean, std, members = _fit(name, "final", np.concatenate([x[:, fit_rows], ex], 1),
-                              np.concatenate([y[fit_rows], ey]), seed, fit_cache)
+    oof, unheard, pv, (mean, std, members) = out_of_fold_probabilities(name, x, y, clips, passed, ex, ey, folds,
+                                                                        seed, log, fit_cache)
     va = np.flatnonzero(split == "validation")
-    pv = predict(mean, std, members, "mlp", x[0, va])
-    pv[~passed[va]] = 0.0
-    pv[~passed[va], CLASSES.index(SILENCE)] = 1.0
     pn = _full(predict(mean, std, members, "mlp", nx) if len(nx) else np.zeros((0, len(CLASSES))), npassed)
     neg = y == CLASSES.index(UNKNOWN)
     pools = [(oof[unheard], passed[unheard]), (pv[neg[va]], passed[va][neg[va]]), (pn, npassed)]
@@ -304,6 +334,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=EMBED_SC_DIR)
     p.add_argument("--only-fit", default=None, help="fit one piece (a fold number or 'final') into the cache, then stop")
     p.add_argument("--report", type=Path, default=None, help="write every variant's figures (JSON) here")
+    p.add_argument("--one-clip", action="store_true",
+                   help="round 10: every row embedded alone, as at run time; fits kept under CACHE/one_clip")
     p.add_argument("--with-dev", type=int, default=None, metavar="N",
                    help="round 9: add the test folder's non-test speakers (dev_clips) with N augmented copies")
     a = p.parse_args(argv)
@@ -314,18 +346,26 @@ def main(argv=None) -> int:
     def log(msg):
         print(f"[{time.perf_counter() - t0:5.0f} s] {msg}", flush=True)
 
-    ex, ey = espeak_rows(a.copies, a.espeak_per_word, a.other_per_word, a.cache, a.seed)
+    ex, ey = espeak_rows(a.copies, a.espeak_per_word, a.other_per_word, a.cache, a.seed, a.one_clip)
     nx, npassed = noise_pool_rows(a.cache)
     if a.espeak_only:
         log(f"espeak+noise rows {ex.shape}, noise pool {int(npassed.sum())}/{len(npassed)} passed the VAD")
         return 0
     x, clips, passed = load_features(a.data, a.cache, a.copies, a.shards)
+    fit_cache = a.cache
+    if a.one_clip:
+        from research.voice.sc_features import one_clip_embeddings, trimmed_audio
+        if a.copies != 1:
+            raise SystemExit("--one-clip re-embeds the clean copy only: use --copies 1")
+        x = one_clip_embeddings(trimmed_audio(a.data, a.cache, len(clips), a.shards), a.cache, "st")[None]
+        fit_cache = a.cache / "one_clip"
     dev = np.zeros(len(clips), bool)
     if a.with_dev is not None:
         from research.voice.dev_clips import dev_features
         if a.copies != 1:
             raise SystemExit("--with-dev needs --copies 1 (the development rows carry their own augmented copies)")
-        dx, dclips, dpassed = dev_features(shared_data_dir() / "speech", SPLIT_PATH, a.cache, a.with_dev, a.seed)
+        dx, dclips, dpassed = dev_features(shared_data_dir() / "speech", SPLIT_PATH, a.cache, a.with_dev, a.seed,
+                                           a.one_clip)
         x, clips, passed = np.concatenate([x, dx], 1), clips + dclips, np.concatenate([passed, dpassed])
         dev = np.concatenate([dev, np.ones(len(dclips), bool)])
     y = np.array([CLASSES.index(c.label) for c in clips])
@@ -333,11 +373,11 @@ def main(argv=None) -> int:
     results = []
     for name in a.variants:
         if a.only_fit is not None:
-            run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache, a.only_fit,
+            run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, fit_cache, a.only_fit,
                         dev=dev)
             log(f"{name}: fitted piece {a.only_fit}")
             continue
-        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, a.cache,
+        res, head = run_variant(name, x, y, clips, passed, ex, ey, nx, npassed, a.folds, a.seed, log, fit_cache,
                                 dev=dev)
         results.append(res)
         o, v = res["out_of_fold"], res["validation"]

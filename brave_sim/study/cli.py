@@ -46,6 +46,9 @@ def register(subparsers) -> None:
                    help="override a scenario key in every episode, e.g. decoder__adapt=true "
                         "or user__reaction_delay_s=0.5 (repeatable; values parsed as TOML)")
     p.add_argument("--backend", default="sim", choices=("sim",), help="arm back-end (the twin only)")
+    p.add_argument("--no-build", action="store_true",
+                   help="do not build missing decoder bundles with the scenario's decoder.bundle_command "
+                        "(first use); say which command would")
     add_quiet_flag(p)
     p.set_defaults(func=run_sweep_command)
 
@@ -75,8 +78,12 @@ def plan_sweep(args):
     from brave_sim.study.episode import EpisodeJob
     from brave_sim.study.grid import build_grid, parse_subjects, parse_values
     from brave_sim.scenario import check_files
+    from brave_sim.study.first_use import build_missing_bundles
     from brave_sim.study.sweep_file import _as_text, load_sweep_file
 
+    if not getattr(args, "no_build", True) and Path(args.scenario).is_file():
+        build_missing_bundles(Path(args.scenario),
+                              log=(lambda m: None) if getattr(args, "quiet", False) else print)
     scenario, defaults = load_sweep_file(args.scenario)
     settings = parse_settings(getattr(args, "settings", []))
     if settings:

@@ -37,7 +37,6 @@ import numpy as np
 
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
-from brave_sim.voice.vocabulary import DEFAULT
 
 HEAD_VARIANT = "wide_long_uw16"      # the shipped embed-sc-dev (round 9)
 MAX_FA = 0.01            # other speech of words the heads heard, from new speakers (what the test folder holds)

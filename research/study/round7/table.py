@@ -17,7 +17,6 @@ The placement of the 49 is a projection through a simulated-decoder curve, not a
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 from collections import defaultdict
@@ -192,7 +191,7 @@ def forty_nine() -> str:
         gw = sorted(max(0.0, x - a) for a in acc_w.values())
         out.append(f"| {label}: {x:.2f} | {nt} of {len(acc_t)} | {nw} of {len(acc_w)} | "
                    f"{100 * gt[len(gt) // 2]:.1f} ({100 * gt[0]:.1f}) | {100 * gw[len(gw) // 2]:.1f} ({100 * gw[0]:.1f}) |")
-    out.append(f"| 50% of the travel (item 5's synthetic goal) | not on the curve: 32.5% at 0.95 | | | |")
+    out.append("| 50% of the travel (item 5's synthetic goal) | not on the curve: 32.5% at 0.95 | | | |")
     out += ["", "Anchor: the five replayed subjects, whose decoders were measured on the curve's own "
             "measure (item 4's fit: R04 bundle streamed on R08 + R12 at the 5% operating point):", "",
             "| subject | per trial (transfer calibration) | per window (cross-subject) | on the curve's x, "

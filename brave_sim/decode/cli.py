@@ -51,10 +51,9 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
 def _check_from(args):
     """--from BUNDLE: the bundle is verified and the method known before anything is recorded."""
     from brave_sim.decode.bundle import verify_bundle
-    from brave_sim.decode.transfer import METHODS
+    from brave_sim.decode.transfer import check_method
 
-    if args.adapt not in METHODS:
-        raise BraveError(f"--adapt {args.adapt!r} is unknown; use one of {', '.join(METHODS)}.")
+    check_method(args.adapt)
     return verify_bundle(args.from_bundle)
 
 
@@ -145,26 +144,35 @@ def _train_from(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from brave_sim.decode.train import train_bundle
+    """brave calibrate: record a cue session, then train a bundle on it, or with --from BUNDLE
+    cue that bundle's classes and adapt it."""
+    from brave_sim.decode.operating_point import check_budget
 
-    if args.rest_false is not None and (not 0 <= args.rest_false < 1 or args.operating_trials < 2):
-        raise BraveError("--rest-false is a share of the rest decisions, in [0, 1), and "
-                         "--operating-trials at least 2 per class.")
-    if args.from_bundle:
-        return _calibrate_from(args)
-    settings = _settings(args)
+    if args.rest_false is not None:
+        check_budget(args.rest_false, args.operating_trials)
+    manifest = _check_from(args) if args.from_bundle else None
+    settings = None if manifest else _settings(args)
+    classes = tuple(manifest["classes"]) if manifest else ("left", "right", "idle")
     cues, wall = _cues(args)
+    metadata = {"data": {"kind": "calibration session", "source": args.source,
+                         "trials_per_class": args.trials, "subject": args.subject,
+                         "cohort_seed": args.cohort_seed, "seed": args.seed}}
     with Progress("brave calibrate", quiet=args.quiet) as progress, \
             calibration_cues(cues, args.markers, port=args.cue_port) as observers:
         raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
-                                 rest_s=args.rest_s, subject=args.subject,
+                                 rest_s=args.rest_s, subject=args.subject, classes=classes,
                                  cohort_seed=args.cohort_seed, progress=progress,
                                  observers=observers, wall_clock=wall)
-        train_bundle([raw], {"left": "left", "right": "right", "idle": "idle"}, args.out, settings,
-                     metadata={"data": {"kind": "calibration session", "source": args.source,
-                                        "trials_per_class": args.trials, "subject": args.subject,
-                                        "cohort_seed": args.cohort_seed, "seed": args.seed}},
-                     progress=progress)
+        if manifest:
+            from brave_sim.decode.transfer_bundle import adapt_bundle
+
+            adapt_bundle(args.from_bundle, [raw], {c: c for c in classes}, args.out, args.adapt,
+                         metadata=metadata, log=(lambda m: None) if args.quiet else print)
+        else:
+            from brave_sim.decode.train import train_bundle
+
+            train_bundle([raw], {c: c for c in classes}, args.out, settings, metadata=metadata,
+                         progress=progress)
         if args.rest_false is not None:
             set_operating_point(args, Path(args.out), progress=progress, observers=observers,
                                 wall_clock=wall)
@@ -177,30 +185,6 @@ def _cues(args) -> tuple[str, bool]:
     args.cues = getattr(args, "cues", None) or default_cues(args.source)
     args.markers, args.cue_port = getattr(args, "markers", False), getattr(args, "cue_port", 0)
     return args.cues, needs_wall_clock(args.cues, args.markers)
-
-
-def _calibrate_from(args) -> int:
-    """brave calibrate --from BUNDLE: cue the bundle's classes, then adapt the bundle."""
-    from brave_sim.decode.transfer_bundle import adapt_bundle
-
-    manifest = _check_from(args)
-    classes = tuple(manifest["classes"])
-    cues, wall = _cues(args)
-    with Progress("brave calibrate", quiet=args.quiet) as progress, \
-            calibration_cues(cues, args.markers, port=args.cue_port) as observers:
-        raw = record_calibration(args.source, args.trials, seed=args.seed, trial_s=args.trial_s,
-                                 rest_s=args.rest_s, subject=args.subject, classes=classes,
-                                 cohort_seed=args.cohort_seed, progress=progress,
-                                 observers=observers, wall_clock=wall)
-        adapt_bundle(args.from_bundle, [raw], {c: c for c in classes}, args.out, args.adapt,
-                     metadata={"data": {"kind": "calibration session", "source": args.source,
-                                        "trials_per_class": args.trials, "subject": args.subject,
-                                        "cohort_seed": args.cohort_seed, "seed": args.seed}},
-                     log=(lambda m: None) if args.quiet else print)
-        if args.rest_false is not None:
-            set_operating_point(args, Path(args.out), progress=progress, observers=observers,
-                                wall_clock=wall)
-    return 0
 
 
 def set_operating_point(args, bundle: Path, log=print, progress=None, observers=None,

@@ -35,6 +35,15 @@ class Streamed:
     since_end: np.ndarray
 
 
+def check_budget(rest_false: float, trials_per_class: int) -> None:
+    """One sentence (BraveError) for a rest budget outside [0, 1) or too short a session."""
+    from brave_sim.errors import BraveError
+
+    if not 0 <= rest_false < 1 or trials_per_class < 2:
+        raise BraveError("--rest-false is a share of the rest decisions, in [0, 1), and "
+                         "--operating-trials at least 2 per class.")
+
+
 def stream_session(decoder, raw, decision_rate_hz: float = 15.0, batch: int = 256,
                    event_map: dict | None = None) -> Streamed:
     """Run an annotated session (MNE Raw, volts) through a loaded `OnlineDecoder`.

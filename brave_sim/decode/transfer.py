@@ -41,6 +41,12 @@ DEFAULT_METHOD = "recentre_meta"
 MIN_TRIALS_PER_CLASS = 5
 
 
+def check_method(method: str) -> None:
+    """One sentence (BraveError) for an adaptation method that is not one of METHODS."""
+    if method not in METHODS:
+        raise BraveError(f"--adapt {method!r} is unknown; use one of {', '.join(METHODS)}.")
+
+
 def check_calibration(y_cal, classes, groups=None, minimum: int | None = None) -> dict:
     """{class: n trials} of a calibration session, or a BraveError saying why it is unusable.
 

@@ -151,7 +151,7 @@ def status_table(folder: SessionFolder) -> str:
     rows = [f"session {folder.name} ({folder.path}), source {folder.meta['source']}, "
             f"{len(folder.ch_names)} channels at {folder.sfreq:g} Hz"]
     for step in FLOW:
-        last = next((line for line in reversed(folder.meta["steps"]) if line["step"] == step), None)
+        last = folder.last(step, status=None)
         if last is None:
             rows.append(f"  {step:<16} to do")
             continue

@@ -239,11 +239,10 @@ def train(folder: SessionFolder, opts: SessionOptions, log=print, progress=None)
                 "session": folder.name, "file": str(fif)}
         cohort = cohort_fits(folder, opts)
         if cohort is not None and sorted(cohort["classes"]) == classes:
-            from brave_sim.decode.transfer import METHODS
+            from brave_sim.decode.transfer import check_method
             from brave_sim.decode.transfer_bundle import adapt_bundle
 
-            if opts.adapt not in METHODS:
-                raise BraveError(f"--adapt {opts.adapt!r} is unknown; use one of {', '.join(METHODS)}.")
+            check_method(opts.adapt)
             adapt_bundle(opts.cohort_bundle, [raw], event_map, out, opts.adapt,
                          subjects=["wearer"], metadata={"data": data}, log=log)
             how = f"adapted from {opts.cohort_bundle.name} ({opts.adapt})"
@@ -283,11 +282,10 @@ def operating_point(folder: SessionFolder, opts: SessionOptions, log=print,
     def work():
         from brave_sim.decode.bundle import verify_bundle
         from brave_sim.decode.cli import choose_operating_point
+        from brave_sim.decode.operating_point import check_budget
 
         need(folder, "train", "operating-point")
-        if not 0 <= opts.rest_false < 1 or opts.operating_trials < 2:
-            raise BraveError("--rest-false is a share of the rest decisions, in [0, 1), and "
-                             "--operating-trials at least 2 per class.")
+        check_budget(opts.rest_false, opts.operating_trials)
         bundle = folder.output("train", "bundle")
         classes = verify_bundle(bundle)["classes"]
         raw, out, fif = _record(folder, "operating-point", opts, opts.operating_trials,
@@ -333,7 +331,7 @@ def run(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
     twin (--backend sim) or the arm (--backend serial), into runs/<k>/."""
     def work():
         from brave_sim.loop import RunFailed, run_episode
-        from brave_sim.scenario import load_scenario
+        from brave_sim.scenario import check_files, load_scenario
 
         need(folder, "train", "run")
         if opts.backend not in ("sim", "serial"):
@@ -347,10 +345,11 @@ def run(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
                      "decoder__threshold": 0.0, "decoder__hysteresis": None}  # the bundle's own
         if opts.timeout_s > 0:
             overrides["task__timeout_s"] = opts.timeout_s
-        profile = folder.output("enrol", "profile")
-        if profile is not None and load_scenario(opts.scenario_file, overrides).voice.kind == "speech":
-            overrides["voice__profile"] = str(profile.resolve())
         scenario = load_scenario(opts.scenario_file, overrides)
+        profile = folder.output("enrol", "profile")
+        if profile is not None and scenario.voice.kind == "speech":
+            scenario = scenario.with_overrides(voice__profile=str(profile.resolve()))
+            check_files(scenario, opts.scenario_file.name)
         folder.check_montage(*probe_source(spec, opts.seed, opts.subject), f"the source {spec}")
         runs = folder.step_dir("run")
         k = 1 + max((int(p.name) for p in runs.iterdir() if p.name.isdigit()), default=0)

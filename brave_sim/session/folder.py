@@ -105,10 +105,10 @@ class SessionFolder:
             d.mkdir(parents=True, exist_ok=True)
         return d
 
-    def last(self, step: str, status: str = "done") -> dict | None:
-        """The latest line of `step` with `status`, or None."""
+    def last(self, step: str, status: str | None = "done") -> dict | None:
+        """The latest line of `step` with `status` (None: any status), or None."""
         for line in reversed(self.meta["steps"]):
-            if line["step"] == step and line["status"] == status:
+            if line["step"] == step and status in (None, line["status"]):
                 return line
         return None
 

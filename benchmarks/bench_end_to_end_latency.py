@@ -190,8 +190,7 @@ def _run(args, sim, name: str) -> tuple[list[dict], list[tuple[float, float]], f
             first, alone, old = item
             differs = np.flatnonzero(backend.mapping.to_tenths(alone.update(old)) != rec["tenths"])
             if differs.size:
-                if differs.size:
-                    first["caused"] = (rec["k"], differs.tolist())
+                first["caused"] = (rec["k"], differs.tolist())
                 pending.remove(item)
         ticks.append(rec)
         clock.sleep_until(t + dt)

@@ -11,18 +11,16 @@ paired Wilcoxon test over subjects of every adapted ensemble against the best ba
 """
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 
-from brave_sim.decode.datasets import TrialSet, subject_of, window_set
+from brave_sim.decode.datasets import _SUBJECT_PATTERN, TrialSet, subject_of, window_set
 from brave_sim.decode.transfer import METHODS, adapt, check_calibration
 from brave_sim.errors import BraveError
 from brave_sim.progress import tasks_of
 
 BASELINES = ("ts_lr_calibration", "csp_lda_calibration", "ts_lr_recentred")
-_NAMED = re.compile(r"(?:^|[^a-z])(?:s|sub|subject)[-_]?\d+", re.IGNORECASE)
 
 
 def ensemble_name(method: str) -> str:
@@ -34,7 +32,7 @@ def recording_subject(path: Path) -> str:
     """The subject of a recording: the id in its file (or folder) name, e.g. S051 in
     S051R04.edf, else the subject info in its header (his_id / id), else the file's stem."""
     path = Path(path)
-    if _NAMED.search(path.name) or _NAMED.search(path.parent.name):
+    if _SUBJECT_PATTERN.search(path.name) or _SUBJECT_PATTERN.search(path.parent.name):
         return subject_of(path)
     try:
         import mne
@@ -92,10 +90,9 @@ def check_sessions(calibration: TrialSet, test: TrialSet, classes) -> None:
 # ---------------------------------------------------------------- one fold
 def transfer_fold(*args, **kwargs) -> dict:
     """`_transfer_fold` with MNE's per-fit log lines (CSP prints several) silenced."""
-    import mne
+    from brave_sim.decode.evaluate import _quiet_mne
 
-    with mne.utils.use_log_level("WARNING"):
-        return _transfer_fold(*args, **kwargs)
+    return _quiet_mne(_transfer_fold)(*args, **kwargs)
 
 
 def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ensemble_factory,

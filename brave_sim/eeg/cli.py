@@ -61,17 +61,22 @@ def cmd_synth(args) -> int:
     return 0
 
 
+def brainflow_options(args) -> dict:
+    """--serial-port, --file and --gain as a BrainFlow source's options (an error elsewhere)."""
+    if args.source.startswith("brainflow"):
+        return {"serial_port": args.serial_port, "file": args.file, "gain": args.gain}
+    if args.serial_port or args.file:
+        raise BraveError("--serial-port and --file apply to brainflow sources only")
+    return {}
+
+
 def cmd_stream(args) -> int:
     from brave_sim.clock import WallClock
     from brave_sim.eeg.lsl import LSLPublisher
     from brave_sim.eeg.sources import make_source
 
     clock = WallClock()
-    kw = {}
-    if args.source.startswith("brainflow"):
-        kw = {"serial_port": args.serial_port, "file": args.file, "gain": args.gain}
-    elif args.serial_port or args.file:
-        raise BraveError("--serial-port and --file apply to brainflow sources only")
+    kw = brainflow_options(args)
     if args.source.startswith("synthetic"):
         kw["artifacts"] = _artifact_config(args.artifacts, args.line_hz, None)
     if args.source.startswith("replay"):

@@ -141,7 +141,7 @@ class _Reading:
     def __init__(self, ch_names):
         self.ch_names = tuple(ch_names)
         self.blocks: list[np.ndarray] = []
-        self.times: list[np.ndarray] = []
+        self.index = {c: i for i, c in enumerate(self.ch_names)}
         self.railed = np.zeros(len(ch_names))
         self.flat = np.zeros(len(ch_names))
         self.stream_faults: dict[str, object] = {}
@@ -156,13 +156,11 @@ class _Reading:
                 self.gaps_s += float(value)
         if not n:
             return
-        index = {c: i for i, c in enumerate(self.ch_names)}
         for c in chunk.faults.get("railed", []):
-            self.railed[index[c]] += n
+            self.railed[self.index[c]] += n
         for c in chunk.faults.get("flat", []):
-            self.flat[index[c]] += n
+            self.flat[self.index[c]] += n
         self.blocks.append(np.asarray(chunk.data, float))
-        self.times.append(np.asarray(chunk.timestamps, float))
 
     @property
     def n(self) -> int:
@@ -275,9 +273,9 @@ def _read(src, clock, seconds, period_s, reading, rec, view=None) -> None:
 def _impedances(src, reading, wanted: bool, clock, gain: int, impedance_s, log):
     """Per channel kΩ (None where not measured), and how it went, in a few words."""
     n_ch = len(reading.ch_names)
-    board = _impedance_board(src) if wanted else None
     if not wanted:
         return [None] * n_ch, "not measured (--no-impedance)"
+    board = _impedance_board(src)
     if board is None:
         return [None] * n_ch, "not supported by this board"
     if not reading.n or {"channels", "stalled", "source_error"} & set(reading.stream_faults):

@@ -11,13 +11,10 @@ EPILOG = ("Exit status: 0 GO (every channel passed), 1 NO-GO (a bad channel or a
 
 
 def cmd_signal_check(args) -> int:
+    from brave_sim.eeg.cli import brainflow_options
     from brave_sim.session.signal_check import Thresholds, run_signal_check
 
-    kw = {}
-    if args.source.startswith("brainflow"):
-        kw = {"serial_port": args.serial_port, "file": args.file, "gain": args.gain}
-    elif args.serial_port or args.file:
-        raise BraveError("--serial-port and --file apply to brainflow sources only")
+    kw = brainflow_options(args)
     th = Thresholds()
     if args.max_impedance_kohm is not None:
         if not args.max_impedance_kohm > 0:

@@ -70,8 +70,9 @@ def match_subjects(calibration_files, test_files, train_files=()) -> dict[str, d
 
 
 def with_subjects(trials: TrialSet, subject_of_file: dict) -> TrialSet:
-    """The TrialSet with each trial's subject taken from `subject_of_file` (by source path)."""
-    subjects = np.asarray([subject_of_file.get(str(s), subject_of_file.get(Path(s).name, subj))
+    """The TrialSet with each trial's subject taken from `subject_of_file` (keyed by resolved
+    source path, as the trials' relative or absolute sources are looked up)."""
+    subjects = np.asarray([subject_of_file.get(str(Path(s).resolve()), subj)
                            for s, subj in zip(trials.sources, trials.subjects)], dtype=object)
     return TrialSet(trials.data, trials.labels, subjects, trials.sources, trials.ch_names,
                     trials.sfreq, trials.classes)

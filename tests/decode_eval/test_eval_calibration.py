@@ -89,3 +89,17 @@ def test_a_small_calibration_run(data_dir, tmp_path):
         lo, hi = subject["wilson_95"]
         assert 0 <= lo <= subject["accuracy"] <= hi <= 1
     assert results["paired"]["ensemble_recentre_meta"]["against"] == results["best_baseline"]
+
+
+def test_header_subjects_reach_trials_loaded_by_relative_path(tmp_path, monkeypatch):
+    # the map is keyed by resolved path; trials loaded as "rel/x.fif" must still find their subject
+    from brave_sim.decode.datasets import TrialSet
+    from brave_sim.decode.transfer_eval import with_subjects
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "rec").mkdir()
+    trials = TrialSet(np.zeros((2, 1, 4)), np.array([0, 1]), np.array(["a", "b"], dtype=object),
+                      np.array(["rec/a.fif", "rec/b.fif"], dtype=object), ["C3"], 125.0,
+                      ("left", "right"))
+    keyed = {str((tmp_path / "rec" / "a.fif").resolve()): "S101"}
+    assert list(with_subjects(trials, keyed).subjects) == ["S101", "b"]

@@ -31,7 +31,7 @@ from brave_sim.interfaces import Decision
 DESIGNS = ("discrete", "voice_gated", "velocity")
 
 
-def _direction(label_sign: int) -> str:
+def _direction(label_sign: float) -> str:
     return "right" if label_sign > 0 else "left" if label_sign < 0 else "idle"
 
 
@@ -157,8 +157,7 @@ class Velocity:
     def shape(self, decision: Decision, t: float) -> Decision:
         a = self.speed(decision.probabilities)
         self.moving_decisions += int(a != 0.0)
-        sign = 0 if a == 0.0 else (1 if a > 0 else -1)
-        return Decision(decision.t, _direction(sign), a, abs(a), decision.probabilities,
+        return Decision(decision.t, _direction(a), a, abs(a), decision.probabilities,
                         decision.latency_s)
 
     def hear(self, command, t: float) -> None:

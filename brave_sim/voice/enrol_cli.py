@@ -38,14 +38,6 @@ def register(subparsers) -> None:
         p.add_argument(flag, type=kind, default=default, help=f"--mic: {text}")
 
 
-def record_clip(seconds: float, device=None):
-    """One blocking recording from the input device as 16 kHz mono int16: the live path's own
-    device handling (brave_sim.voice.microphone: device lookup by index or name, clear errors)."""
-    from brave_sim.voice.microphone import record
-
-    return record(seconds, device)
-
-
 def record_takes(words, folder: Path, takes: int, seconds: float, recorder, say=print) -> Path:
     """Prompt for and record `takes` clips of each word into folder/<word>/, each written at once."""
     from brave_sim.voice._audio import write_wav
@@ -67,11 +59,13 @@ def voice_enroll(args, recorder=None) -> int:
 
     meanings = parse_words(args.words)
     if args.mic:
+        from brave_sim.voice.microphone import record  # PortAudio only when the mic is used
+
         if args.takes < MIN_CLIPS:
             raise BraveError(f"--takes {args.takes} is too few; enrolment needs at least {MIN_CLIPS} clips a word.")
         folder = args.profile / "clips"
         record_takes(meanings, folder, args.takes, args.seconds,
-                     recorder or (lambda s: record_clip(s, args.device)))
+                     recorder or (lambda s: record(s, args.device)))
         print(f"recordings kept in {folder}")
     else:
         folder = args.from_dir

@@ -108,8 +108,9 @@ class EmbedKwsFusion(FusedWordDecision):
         if not meta_path.is_file():
             raise BraveError(f"no {self.name} model in {model_dir} (train one: {self.recipe}).")
         self.meta = json.loads(meta_path.read_text())
-        nets = model_dir / self.meta.get("network", NETS_FILE)   # a path relative to the model folder
-        if not nets.is_file() or file_sha256(nets) != self.meta["sha256"].get(self.meta.get("network", NETS_FILE)):
+        network = self.meta.get("network", NETS_FILE)   # a path relative to the model folder
+        nets = model_dir / network
+        if not nets.is_file() or file_sha256(nets) != self.meta["sha256"].get(network):
             raise BraveError(f"{nets} does not match the hash in {self.meta_file}; "
                              f"retrain or restore the {self.name} model.")
         embed_dir = Path(embed_dir) if embed_dir else EMBED_DIR

@@ -16,8 +16,8 @@ import mne
 import numpy as np
 import torch
 
-from brave_sim.decode.datasets import load_trials, window_set
-from brave_sim.decode.evaluate import _fit, default_model_factories, time_single_window
+from brave_sim.decode.evaluation.datasets import load_trials, window_set
+from brave_sim.decode.evaluation.evaluate import _fit, default_model_factories, time_single_window
 from brave_sim.paths import shared_data_dir
 
 

@@ -39,7 +39,7 @@ def main() -> None:
     from sklearn.pipeline import make_pipeline
 
     from brave_sim.decode.bundle import ONNX_FILE, load_bundle
-    from brave_sim.decode.features import apply_spatial
+    from brave_sim.decode.models.features import apply_spatial
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.decode.onnx_export import OnnxEnsemble
     from brave_sim.decode.train import TrainSettings, synthetic_raws, windows_of

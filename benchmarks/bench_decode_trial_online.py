@@ -51,7 +51,7 @@ def replay(decoder, raw, event_map: dict[str, str], filters: dict, chunk: int = 
 
 
 def main(argv=None) -> int:
-    from brave_sim.decode.datasets import expand_paths, parse_event_map
+    from brave_sim.decode.evaluation.datasets import expand_paths, parse_event_map
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.eeg.recordings import load_recording
 

@@ -14,8 +14,9 @@ from brave_sim.errors import BraveError
 SUBCOMMAND_MODULES = (
     "brave_sim.run_cli",          # run
     "brave_sim.eeg.cli",          # synth, stream
-    "brave_sim.decode.cli",       # train, calibrate
-    "brave_sim.decode.eval_cli",  # eval
+    "brave_sim.decode.cli",       # train
+    "brave_sim.session.calibrate_cli",  # calibrate
+    "brave_sim.decode.evaluation.cli",  # eval
     "brave_sim.voice.cli",        # voice-eval, listen
     "brave_sim.voice.enrol_cli",  # voice-enroll
     "brave_sim.backends.cli",     # firmware

@@ -33,9 +33,9 @@ def decision_window_s(decoder) -> float:
 def closed_loop_metrics(events: list[dict], controller=None, decoder=None) -> dict:
     """The honest decision figures and who moved the arm, for a run's summary.json: the MI bit
     rate over independent decisions (Wolpaw's beside it), balanced accuracy, movement recall,
-    false movements per minute of rest (brave_sim.study.decisions), and the applied travel per
+    false movements per minute of rest (brave_sim.metrics.decisions), and the applied travel per
     source with the decoder's share (brave_sim.control.travel)."""
-    from brave_sim.study.decisions import decision_metrics, decisions_from_events
+    from brave_sim.metrics.decisions import decision_metrics, decisions_from_events
 
     window = decision_window_s(decoder)
     figures = decision_metrics(*decisions_from_events(events), window_s=window)

@@ -1,25 +1,43 @@
-"""brave_sim.decode: the BRAVE decoder (ICA, CSP, LSTM + CNN + RF stacking), bundles, ONNX.
+"""brave_sim.decode: EEG windows in, left / right / idle decisions out.
+
+    models/      the decoders: ICA, CSP features, LSTM/CNN/RF, EEGNet, tangent space, baselines,
+                 the stacking ensemble (scikit-learn estimators)
+    the runtime  online (the decoder inside the loop), adaptation, bundle, onnx_export,
+                 operating_point, transfer + transfer_bundle (a cohort bundle adapted to a
+                 wearer), train (recordings -> a bundle) and cli (`brave train`)
+    evaluation/  `brave eval`: leak-free cross-validation, the calibration protocol, plots
 
     from brave_sim.decode import BraveEnsemble, OnlineDecoder
     model = BraveEnsemble(sfreq=125.0, ch_names=CYTON_DAISY_CHANNELS).fit(X, y, groups=trial_ids)
     decoder = OnlineDecoder.from_bundle("models/default")
+
+Names are imported on first use (PEP 562), so `brave_sim.decode.operating_point` or the online
+decoder do not pay for torch at import.
 """
-from brave_sim.decode.bundle import load_bundle, save_bundle, verify_bundle
-from brave_sim.decode.baselines import CSPLDAClassifier
-from brave_sim.decode.ensemble import KNOWN_MEMBERS, MEMBER_NAMES, BraveEnsemble, mirror_permutation
-from brave_sim.decode.forest import RFClassifier
-from brave_sim.decode.ica import ArtifactICA
-from brave_sim.decode.nets import CNNClassifier, LSTMClassifier
-from brave_sim.decode.online import OnlineDecoder
-from brave_sim.decode.tangent import TangentSpaceClassifier
+from __future__ import annotations
 
-__all__ = ["ArtifactICA", "BraveEnsemble", "CNNClassifier", "CSPLDAClassifier", "KNOWN_MEMBERS",
-           "LSTMClassifier", "MEMBER_NAMES", "OnlineDecoder", "RFClassifier", "TangentSpaceClassifier",
-           "load_bundle", "mirror_permutation", "save_bundle", "verify_bundle"]
+import importlib
+
+_EXPORTS = {
+    "load_bundle": "bundle", "save_bundle": "bundle", "verify_bundle": "bundle",
+    "CSPLDAClassifier": "models.baselines",
+    "KNOWN_MEMBERS": "models.members", "MEMBER_NAMES": "models.members",
+    "BraveEnsemble": "models.ensemble", "mirror_permutation": "models.ensemble",
+    "RFClassifier": "models.forest", "ArtifactICA": "models.ica",
+    "CNNClassifier": "models.nets", "LSTMClassifier": "models.nets",
+    "TangentSpaceClassifier": "models.tangent",
+    "OnlineDecoder": "online",
+    "export_onnx": "onnx_export", "OnnxEnsemble": "onnx_export",
+    "TrainOptions": "train_settings", "TrainSettings": "train_settings", "train_bundle": "train",
+}
+
+__all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name):  # onnx is heavier; load it on first use
-    if name in ("export_onnx", "OnnxEnsemble"):
-        from brave_sim.decode import onnx_export
-        return getattr(onnx_export, name)
-    raise AttributeError(name)
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'brave_sim.decode' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"brave_sim.decode.{module}"), name)
+    globals()[name] = value
+    return value

@@ -25,7 +25,7 @@ import torch
 from safetensors.numpy import load_file as load_arrays
 from safetensors.numpy import save_file as save_arrays
 
-from brave_sim.decode.members import BUNDLED_MEMBERS
+from brave_sim.decode.models.members import BUNDLED_MEMBERS
 from brave_sim.errors import BraveError
 from brave_sim.hashing import file_sha256
 
@@ -67,7 +67,7 @@ def save_bundle(model, path, metadata: dict | None = None, onnx: bool = True) ->
         if name == "rf":
             arrays["rf.csp_filters"] = np.asarray(member.csp_filters_, np.float64)
         elif name == "ts":
-            from brave_sim.decode.tangent import tangent_arrays
+            from brave_sim.decode.models.tangent import tangent_arrays
 
             arrays.update({f"ts.{k}": v for k, v in tangent_arrays(member).items()})
         else:
@@ -155,7 +155,7 @@ def load_bundle(path):
     """(BraveEnsemble, manifest) from a bundle folder, after `verify_bundle`."""
     from sklearn.linear_model import LogisticRegression
 
-    from brave_sim.decode.ensemble import BraveEnsemble
+    from brave_sim.decode.models.ensemble import BraveEnsemble
 
     path = Path(path)
     manifest = verify_bundle(path)
@@ -178,7 +178,7 @@ def load_bundle(path):
             member.csp_filters_ = arrays["rf.csp_filters"]
             member.forest_ = _load_forest(path / FOREST)
         elif name == "ts":
-            from brave_sim.decode.tangent import restore_tangent
+            from brave_sim.decode.models.tangent import restore_tangent
 
             restore_tangent(member, {k[3:]: v for k, v in arrays.items() if k.startswith("ts.")},
                             classes)

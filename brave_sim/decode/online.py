@@ -24,7 +24,7 @@ import numpy as np
 from scipy.special import softmax as _softmax
 
 from brave_sim.decode.adaptation import SessionAdapter
-from brave_sim.decode.features import inverse_sqrt, window_covariances
+from brave_sim.decode.models.features import inverse_sqrt, window_covariances
 from brave_sim.interfaces import ACTION_OF_CLASS, Chunk, Decision
 
 IDLE_CLASSES = ("idle", "rest")

@@ -25,7 +25,7 @@ import torch
 from onnx import TensorProto, helper, numpy_helper
 from torch import nn
 
-from brave_sim.decode.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, NET_MEMBERS
+from brave_sim.decode.models.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, NET_MEMBERS
 
 OPSET = 17
 ML_OPSET = 3
@@ -98,7 +98,7 @@ TS_METADATA = "brave.ts"
 
 def _tangent_metadata(ensemble) -> dict:
     """What the ts member needs beside the graph, as JSON (floats round-trip exactly)."""
-    from brave_sim.decode.tangent import tangent_arrays
+    from brave_sim.decode.models.tangent import tangent_arrays
 
     ts = ensemble.members_["ts"]
     return {"params": {k: v for k, v in ts.get_params().items()
@@ -112,7 +112,7 @@ class TangentBeside:
     """The ts member's probabilities from the JSON an exported graph carries (numpy/pyRiemann)."""
 
     def __init__(self, meta: dict):
-        from brave_sim.decode.tangent import TangentSpaceClassifier, restore_tangent
+        from brave_sim.decode.models.tangent import TangentSpaceClassifier, restore_tangent
 
         params = dict(meta["params"])
         if params.get("bands") is not None:

@@ -156,3 +156,17 @@ def write_operating_point(bundle, rows: list[dict], max_rest_false: float, **abo
                                        tradeoff=rows)
     path.write_text(json.dumps(manifest, indent=2))
     return pick
+
+
+def choose_operating_point(bundle, session, rest_false: float, log=print, **about) -> dict:
+    """Stream the recorded `session` (MNE Raw) through `bundle`, write the pick into it
+    (`about`: what the manifest says of the session, as `write_operating_point` takes it)."""
+    from brave_sim.decode.online import OnlineDecoder
+
+    rows = tradeoff(stream_session(OnlineDecoder.from_bundle(bundle), session))
+    pick = write_operating_point(bundle, rows, rest_false, **about)
+    log(f"operating point: threshold {pick['threshold']} (rest decisions that move "
+        f"{pick['rest_false_movement']:.1%}, imagery decisions followed {pick['imagery_recall']:.1%}"
+        f"{'' if pick['within_budget'] else '; no threshold was within the budget: the strictest'})")
+    return pick
+

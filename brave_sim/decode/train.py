@@ -10,32 +10,22 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 
 import mne
 import numpy as np
 from sklearn.metrics import accuracy_score, balanced_accuracy_score, cohen_kappa_score, confusion_matrix
 
 from brave_sim.decode.bundle import save_bundle
-from brave_sim.decode.ensemble import BraveEnsemble
-from brave_sim.decode.ica import ArtifactICA
+from brave_sim.decode.models.ensemble import BraveEnsemble
+from brave_sim.decode.models.ica import ArtifactICA
+from brave_sim.decode.train_settings import TrainOptions, TrainSettings
 from brave_sim.eeg.trials import trial_spans, window_starts
 from brave_sim.errors import BraveError
 from brave_sim.progress import tasks_of
 
-
-@dataclass
-class TrainSettings:
-    """How recordings become training windows (stored in the bundle's manifest)."""
-
-    band: tuple[float, float] = (8.0, 30.0)
-    notch: float | None = 50.0
-    filter_order: int = 4
-    ica: bool = True
-    window: int = 150
-    step: int = 25
-    tmin: float = 0.5           # skip the first 0.5 s after the cue (ERD onset latency)
-    ensemble: dict = field(default_factory=dict)
+__all__ = ["TrainOptions", "TrainSettings", "filtered_uv", "fit_ica", "scores", "synthetic_raws",
+           "train_bundle", "trial_windows", "windows_of"]
 
 
 # ---------------------------------------------------------------- signal path

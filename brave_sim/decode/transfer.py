@@ -96,7 +96,7 @@ def adapt(model, X_cal, y_cal, method: str = DEFAULT_METHOD, groups=None, prior:
     if model.align != "euclidean":
         raise BraveError("re-centring on the wearer needs a model trained with align='euclidean' "
                          "(brave train --align euclidean).")
-    from brave_sim.decode.features import apply_spatial, euclidean_alignment_matrix
+    from brave_sim.decode.models.features import apply_spatial, euclidean_alignment_matrix
 
     out.alignment_matrix_ = euclidean_alignment_matrix(X)
     Xa = apply_spatial(out.alignment_matrix_, X)

@@ -35,7 +35,7 @@ def check_compatible(manifest: dict, bundle, ch_names, sfreq: float, classes) ->
 
 def settings_of(manifest: dict):
     """The TrainSettings the bundle was trained with (its manifest's "training")."""
-    from brave_sim.decode.train import TrainSettings
+    from brave_sim.decode.train_settings import TrainSettings
 
     t = dict(manifest.get("training") or {})
     if not t:

@@ -38,8 +38,9 @@ STEP_OPTIONS = {
     "train": {"--cohort": (str, "pretrained bundle to adapt where montage, rate and classes "
                                 "match (default models/eegmmidb_cohort; none: never)"),
               "--adapt": (str, "adaptation method (brave_sim.decode.transfer)"),
-              "--train-options": (str, "`brave train` options for training from scratch, "
-                                       "e.g. '--epochs 10 --members cnn,ts'")},
+              "--train-options": (str, "training from scratch: `brave train`'s options as "
+                                       "NAME=VALUE words, e.g. 'epochs=10 members=cnn,ts "
+                                       "ica=false'")},
     "operating-point": {"--operating-trials": (int, "cues per class of the second session"),
                         "--rest-false": (float, "share of rest decisions allowed to move the arm")},
     "enrol": {"--voice-words": (str, "words to enrol, e.g. marvin=grip,sheila=open"),

@@ -10,7 +10,6 @@ its folder. A step that needs an earlier one says which command to run first.
 from __future__ import annotations
 
 import dataclasses
-import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -155,7 +154,7 @@ def session_classes(folder: SessionFolder, opts: SessionOptions) -> tuple[str, .
 def _record(folder: SessionFolder, step: str, opts: SessionOptions, n_trials: int, seed: int,
             classes, log, progress=None):
     """A cue session written to disk as it arrives (step_dir/stream), saved as raw.fif."""
-    from brave_sim.decode.cli import record_calibration
+    from brave_sim.session.calibration import record_calibration
     from brave_sim.session.cues import CUE_KINDS, calibration_cues, needs_wall_clock
     from brave_sim.session.recorder import StreamRecorder, save_fif
 
@@ -248,31 +247,17 @@ def train(folder: SessionFolder, opts: SessionOptions, log=print, progress=None)
             how = f"adapted from {opts.cohort_bundle.name} ({opts.adapt})"
         else:
             from brave_sim.decode.train import train_bundle
+            from brave_sim.decode.train_settings import TrainOptions
 
             why = ("the session's classes are not the cohort's" if cohort is not None
                    else "--cohort none" if opts.cohort_bundle is None
                    else "the cohort bundle has another montage or rate")
-            train_bundle([raw], event_map, out, _train_settings(opts.train_options),
+            train_bundle([raw], event_map, out, TrainOptions.parse(opts.train_options).settings(),
                          metadata={"data": data}, subjects=["wearer"], log=log,
                          progress=progress)
             how = f"trained from scratch ({why})"
         return {"bundle": out}, {"decoder": how, "classes": classes}
     return _step(folder, "train", work, log)
-
-
-def _train_settings(options: str):
-    """`brave train` options (a string) as TrainSettings: the same defaults and checks."""
-    import argparse
-
-    from brave_sim.decode import cli as decode_cli
-
-    parser = argparse.ArgumentParser(prog="brave session train", add_help=False)
-    decode_cli.register(parser.add_subparsers(dest="command"))
-    try:
-        args = parser.parse_args(["train", "--out", "-", *shlex.split(options)])
-    except SystemExit:
-        raise BraveError(f"--train-options {options!r} are not `brave train` options.") from None
-    return decode_cli._settings(args)
 
 
 def operating_point(folder: SessionFolder, opts: SessionOptions, log=print,
@@ -281,8 +266,7 @@ def operating_point(folder: SessionFolder, opts: SessionOptions, log=print,
     goes into the session's bundle."""
     def work():
         from brave_sim.decode.bundle import verify_bundle
-        from brave_sim.decode.cli import choose_operating_point
-        from brave_sim.decode.operating_point import check_budget
+        from brave_sim.decode.operating_point import check_budget, choose_operating_point
 
         need(folder, "train", "operating-point")
         check_budget(opts.rest_false, opts.operating_trials)

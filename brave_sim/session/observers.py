@@ -6,7 +6,7 @@ from typing import Protocol, Sequence
 
 
 class CalibrationObserver(Protocol):
-    """Called by `brave_sim.decode.cli.record_calibration`, in this order, on its clock.
+    """Called by `brave_sim.session.calibration.record_calibration`, in this order, on its clock.
 
     Times are the recording clock's seconds (`clock.now()`: simulated for a synthetic source,
     wall time otherwise); `trials` is the whole schedule as (onset_s after `t_start`, label).

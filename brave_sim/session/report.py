@@ -310,13 +310,13 @@ def chance_bound(n_trials: int, n_classes: int, alpha: float = CHANCE_ALPHA) -> 
 
 
 def cross_validated_accuracy(raw, seed: int = 0) -> dict:
-    """Stratified k-fold CSP+LDA (brave_sim.decode.baselines.make_csp_lda) on the trials of a
+    """Stratified k-fold CSP+LDA (brave_sim.decode.models.baselines.make_csp_lda) on the trials of a
     calibration recording: one prediction per trial, the confusion matrix and its accuracy."""
     from sklearn.metrics import confusion_matrix
     from sklearn.model_selection import StratifiedKFold, cross_val_predict
 
-    from brave_sim.decode.baselines import make_csp_lda
-    from brave_sim.study.metrics import wilson_interval
+    from brave_sim.decode.models.baselines import make_csp_lda
+    from brave_sim.metrics.episode import wilson_interval
 
     epochs, y = _mi_trials(raw)
     labels = sorted(set(y))
@@ -350,7 +350,7 @@ def _accuracy_section(report, title, raw) -> None:
                "not shown to be above chance" if res["accuracy"] <= res["chance_bound"] else
                "above the chance bound, but the interval reaches below it")
     caption = (f"Stratified {res['folds']}-fold cross-validation (shuffled, seed 0) of CSP + LDA "
-               f"(brave_sim.decode.baselines.make_csp_lda, {MI_BAND[0]:g}-{MI_BAND[1]:g} Hz, "
+               f"(brave_sim.decode.models.baselines.make_csp_lda, {MI_BAND[0]:g}-{MI_BAND[1]:g} Hz, "
                f"{MI_WINDOW_START_S:g} s from the cue to its end, one prediction per trial) on the "
                f"calibration trials: {res['correct']}/{res['n']} = {res['accuracy']:.1%}, 95% Wilson "
                f"interval {low:.1%}-{high:.1%}. Chance is {res['chance']:.1%}; with {res['n']} trials "

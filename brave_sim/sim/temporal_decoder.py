@@ -172,8 +172,8 @@ def reference_intents(fit: dict, seconds: float = REFERENCE_S, seed: int = REFER
 
 def independent_balanced_accuracy(decoded, intended, rate_hz: float, window_s: float) -> float:
     """Balanced accuracy (mean per-class recall) of the decisions whose windows do not overlap."""
-    from brave_sim.study.decisions import balanced_accuracy
-    from brave_sim.study.metrics import independent_decisions
+    from brave_sim.metrics.decisions import balanced_accuracy
+    from brave_sim.metrics.episode import independent_decisions
 
     idx = independent_decisions(np.arange(len(decoded)) / rate_hz, window_s)
     return balanced_accuracy(np.asarray(decoded)[idx], np.asarray(intended)[idx])
@@ -184,7 +184,7 @@ def reference_accuracy(fit: dict, quality: float, seed: int = REFERENCE_SEED,
     """The knob's measure: balanced accuracy of the decisions on the reference protocol (every
     decision: the same expected value as the independent ones', `independent=True`, at a
     fraction of the sampling noise)."""
-    from brave_sim.study.decisions import balanced_accuracy
+    from brave_sim.metrics.decisions import balanced_accuracy
 
     intents = reference_intents(fit, seconds, seed)
     decoded = simulate(TemporalParams(fit, quality), intents, np.random.default_rng(seed))
@@ -293,7 +293,7 @@ def latencies_s(decoded, intended, rate_hz: float) -> list[float]:
 
 def statistics(decoded, intended, rate_hz: float) -> dict:
     """What the model must reproduce: recall per intent, latency, false movements per minute."""
-    from brave_sim.study.decisions import false_movements_per_min
+    from brave_sim.metrics.decisions import false_movements_per_min
 
     decoded, intended = np.asarray(decoded, dtype=object), np.asarray(intended, dtype=object)
     lat = latencies_s(decoded, intended, rate_hz)

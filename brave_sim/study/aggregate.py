@@ -8,8 +8,8 @@ from collections import defaultdict
 import numpy as np
 
 from brave_sim.control.travel import decoder_share
-from brave_sim.study.decisions import pooled_itr
-from brave_sim.study.metrics import bootstrap_interval, wilson_interval
+from brave_sim.metrics.decisions import pooled_itr
+from brave_sim.metrics.episode import bootstrap_interval, wilson_interval
 from brave_sim.study.session import pooled_hitl_gain
 
 

@@ -18,8 +18,8 @@ import numpy as np
 from brave_sim.study.grid import EpisodeSpec
 from brave_sim.study.hitl_replay import replay_decisions
 from brave_sim.control.travel import decoder_share
-from brave_sim.study.decisions import decision_metrics
-from brave_sim.study.metrics import cumulative_accuracy
+from brave_sim.metrics.decisions import decision_metrics
+from brave_sim.metrics.episode import cumulative_accuracy
 from brave_sim.study.trajectory import count_drops, path_metrics, phase_windows, trajectory_from_events
 
 #: Rate of the joint-angle lines the sweep asks the loop for (overshoot needs more than 10 Hz).

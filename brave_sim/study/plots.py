@@ -11,7 +11,7 @@ matplotlib.use("Agg")  # headless: the sweep runs on machines without a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from brave_sim.study.metrics import resample_curve  # noqa: E402
+from brave_sim.metrics.episode import resample_curve  # noqa: E402
 
 
 def _grid(cells: list[dict], key: str):

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from brave_sim.study.metrics import overshoot, path_efficiency
+from brave_sim.metrics.episode import overshoot, path_efficiency
 
 #: The user's grasp phases (brave_sim.sim.user.PHASES): phase -> (joint, plan key).
 PHASE_TARGETS: dict[str, tuple[str, str]] = {

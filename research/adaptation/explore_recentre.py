@@ -6,7 +6,7 @@ import torch
 torch.set_num_threads(1)
 from brave_sim.decode.online import OnlineDecoder
 from brave_sim.decode.train import TrainSettings, windows_of, filtered_uv
-from brave_sim.decode.features import window_covariances, inverse_sqrt
+from brave_sim.decode.models.features import window_covariances, inverse_sqrt
 from brave_sim.eeg.synthetic import make_cohort, synthesize_session
 from scipy.linalg import sqrtm
 

@@ -10,7 +10,7 @@ from research.adaptation.offline_session import intent_schedule
 from brave_sim.decode.online import OnlineDecoder
 from brave_sim.eeg.filters import StreamingFilter
 from brave_sim.eeg.synthetic import EEGGenerator, make_cohort
-from brave_sim.decode.features import window_covariances
+from brave_sim.decode.models.features import window_covariances
 from sklearn.linear_model import LogisticRegression
 from pyriemann.tangentspace import TangentSpace
 base = OnlineDecoder.from_bundle("models/default")

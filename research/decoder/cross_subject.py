@@ -15,12 +15,12 @@ import time
 
 import numpy as np
 
-from brave_sim.decode.members import MEMBER_NAMES
+from brave_sim.decode.models.members import MEMBER_NAMES
 
 
 def load_split(data_dir=None, step: int = 50, skip: int = 60):
     """(X, y, subjects, trial_ids) for training and for the held-out subjects."""
-    from brave_sim.decode.datasets import load_trials, windows_from_trials
+    from brave_sim.decode.evaluation.datasets import load_trials, windows_from_trials
     from brave_sim.paths import shared_data_dir
 
     root = (data_dir or shared_data_dir()) / "eeg" / "eegmmidb16"

@@ -27,8 +27,8 @@ import numpy as np
 
 def candidates() -> dict:
     from brave_sim.decode import BraveEnsemble
-    from brave_sim.decode.baselines import make_csp_lda, make_ts_lr
-    from brave_sim.decode.tangent import FILTER_BANK, TangentSpaceClassifier as T
+    from brave_sim.decode.models.baselines import make_csp_lda, make_ts_lr
+    from brave_sim.decode.models.tangent import FILTER_BANK, TangentSpaceClassifier as T
     from brave_sim.interfaces import CYTON_DAISY_CHANNELS as CH
 
     six = ((8, 30), (8, 12), (12, 16), (16, 20), (20, 24), (24, 30))
@@ -55,8 +55,8 @@ def candidates() -> dict:
 
 
 def load_dev_trials(n_subjects: int = 24):
-    from brave_sim.decode.datasets import TrialSet, expand_paths, load_trials
-    from brave_sim.decode.evaluate import align_trials
+    from brave_sim.decode.evaluation.datasets import TrialSet, expand_paths, load_trials
+    from brave_sim.decode.evaluation.evaluate import align_trials
     from brave_sim.paths import shared_data_dir
 
     cache = Path(os.environ.get("TMPDIR", "/tmp")) / "brave_dev_eegmmidb16_8_30.npz"
@@ -102,8 +102,8 @@ def main(argv=None) -> int:
     import mne
     import torch
 
-    from brave_sim.decode.datasets import TrialSet, window_set
-    from brave_sim.decode.evaluate import make_folds
+    from brave_sim.decode.evaluation.datasets import TrialSet, window_set
+    from brave_sim.decode.evaluation.evaluate import make_folds
 
     torch.set_num_threads(1)
     mne.set_log_level("ERROR")

@@ -3,7 +3,7 @@
 For each of K folds (`make_folds(..., "loso", K, seed)` over the 49 development EEGMMIDB
 subjects), the cohort is every run of the other folds' subjects; each held-out subject's R04
 adapts the cohort ensemble (brave_sim.decode.transfer) and its R08 + R12 score it, beside the
-three calibration baselines (brave_sim.decode.transfer_eval). The rules are in
+three calibration baselines (brave_sim.decode.evaluation.calibration). The rules are in
 docs/evaluation.md ("Issue 17: transfer calibration"). Trials are cached in $TMPDIR.
 
     nice -n 10 .venv/bin/python -m research.decoder.transfer_calibration --folds 3 --out runs/transfer3
@@ -22,7 +22,7 @@ import numpy as np
 
 def load_cohort_trials():
     """All 49 subjects' R04, R08, R12 trials (Cyton montage, 125 Hz, causal 8-30 Hz), cached."""
-    from brave_sim.decode.datasets import TrialSet, expand_paths, load_trials
+    from brave_sim.decode.evaluation.datasets import TrialSet, expand_paths, load_trials
     from brave_sim.paths import shared_data_dir
 
     cache = Path(os.environ.get("TMPDIR", "/tmp")) / "brave_transfer_eegmmidb16_8_30.npz"
@@ -37,7 +37,7 @@ def load_cohort_trials():
 
 
 def subset(ts, rows):
-    from brave_sim.decode.datasets import TrialSet
+    from brave_sim.decode.evaluation.datasets import TrialSet
 
     return TrialSet(ts.data[rows], ts.labels[rows], ts.subjects[rows], ts.sources[rows], ts.ch_names,
                     ts.sfreq, ts.classes)
@@ -54,10 +54,10 @@ def main(argv=None) -> int:
 
     import torch
 
-    from brave_sim.decode.eval_cli import HEADLINE_WINDOW
-    from brave_sim.decode.evaluate import default_model_factories, make_folds
+    from brave_sim.decode.evaluation.cli import HEADLINE_WINDOW
+    from brave_sim.decode.evaluation.evaluate import default_model_factories, make_folds
     from brave_sim.decode.transfer import METHODS
-    from brave_sim.decode.transfer_eval import summarise, transfer_fold
+    from brave_sim.decode.evaluation.calibration import summarise, transfer_fold
 
     torch.set_num_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,7 @@ For each sweep folder (the sweep.csv `brave sweep` writes): success within the l
 online accuracy and Wolpaw's bit rate (what round 5 reported), then the mutual-information bit
 rate (mean of the episodes [bootstrap 95% CI], and all the cell's independent decisions
 pooled, with its Miller-Madow bias), balanced accuracy, movement recall, false movements per
-minute at rest and the decoder's share of the joint travel (brave_sim.study.decisions,
+minute at rest and the decoder's share of the joint travel (brave_sim.metrics.decisions,
 brave_sim.control.travel). A sweep.csv written before those figures existed has no per-decision
 data (no `itr_confusion` column) and is listed as such.
 

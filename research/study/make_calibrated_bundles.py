@@ -31,7 +31,7 @@ CLASSES = {"left": "left", "right": "right", "idle": "idle"}
 def main(argv=None) -> int:
     import torch
 
-    from brave_sim.decode.cli import record_calibration
+    from brave_sim.session.calibration import record_calibration
     from brave_sim.decode.train import TrainSettings, train_bundle
 
     torch.set_num_threads(1)
@@ -87,7 +87,7 @@ def main(argv=None) -> int:
 def set_operating_point(bundle: Path, subject: int, rest_false: float) -> dict:
     """Stream the validation session through the bundle, write the picked threshold into its
     manifest, and return the trade-off (models/default's on the same session beside it)."""
-    from brave_sim.decode.cli import record_calibration
+    from brave_sim.session.calibration import record_calibration
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.decode.operating_point import stream_session, tradeoff, write_operating_point
 

@@ -24,7 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 def main(argv=None) -> int:
     import torch
 
-    from brave_sim.decode.datasets import read_recording
+    from brave_sim.decode.evaluation.datasets import read_recording
     from brave_sim.decode.train import TrainSettings, train_bundle
     from brave_sim.paths import shared_data_dir
 

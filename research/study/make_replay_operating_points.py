@@ -30,7 +30,7 @@ EVENTS = {"T1": "left", "T2": "right", "T0": "idle"}
 def main(argv=None) -> int:
     import torch
 
-    from brave_sim.decode.datasets import read_recording
+    from brave_sim.decode.evaluation.datasets import read_recording
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.decode.operating_point import (pooled, stream_session, tradeoff,
                                                   write_operating_point)

@@ -26,7 +26,7 @@ COHORT_SEED = 7  # as make_calibrated_bundles.py
 def main(argv=None) -> int:
     import torch
 
-    from brave_sim.decode.cli import record_calibration
+    from brave_sim.session.calibration import record_calibration
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.decode.operating_point import stream_session
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from brave_sim.decode.adaptation import SessionAdapter, band_power_features
-from brave_sim.decode.ensemble import mirror_permutation
+from brave_sim.decode.models.ensemble import mirror_permutation
 from brave_sim.decode.online import OnlineDecoder
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS, Chunk
 from tests.decode.conftest import make_mi_windows

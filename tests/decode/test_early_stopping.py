@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from brave_sim.decode import BraveEnsemble, CNNClassifier
-from brave_sim.decode.nets import _train, validation_split
+from brave_sim.decode.models.nets import _train, validation_split
 from tests.decode.conftest import make_mi_windows
 
 
@@ -58,7 +58,7 @@ def test_best_epoch_weights_are_the_ones_kept(six_subjects):
                            val=(Xs[val], y_idx[val]), patience=None, val_metric="loss")
     assert len(curve) == 6
     best = int(np.argmin([c["loss"] for c in curve]))
-    from brave_sim.decode.nets import _validate
+    from brave_sim.decode.models.nets import _validate
     again = _validate(module, Xs[val], y_idx[val], torch.nn.CrossEntropyLoss(
         weight=torch.ones(2)))
     # the restored weights reproduce the best epoch's validation loss (balanced weights = 1)

@@ -2,7 +2,7 @@
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
-from brave_sim.decode.ica import ArtifactICA
+from brave_sim.decode.models.ica import ArtifactICA
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS as CH, CYTON_DAISY_SFREQ as FS
 
 FRONTAL = [CH.index(c) for c in ("Fp1", "Fp2")]

@@ -3,7 +3,7 @@ import pytest
 
 from brave_sim.decode import BraveEnsemble
 from brave_sim.decode.bundle import BUNDLED_MEMBERS as BUNDLE_HOLDS
-from brave_sim.decode.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, KNOWN_MEMBERS, MEMBER_NAMES, MEMBERS
+from brave_sim.decode.models.members import BUNDLED_MEMBERS, GRAPH_MEMBERS, KNOWN_MEMBERS, MEMBER_NAMES, MEMBERS
 
 
 def test_every_registered_member_can_be_made_and_no_other():

@@ -6,9 +6,9 @@ import pytest
 from sklearn.base import clone
 
 from brave_sim.decode import BraveEnsemble
-from brave_sim.decode.bandpower_lstm import BandPowerFrontEnd, BandPowerLSTMClassifier
-from brave_sim.decode.eegnet import EEGNetClassifier
-from brave_sim.decode.members import BUNDLED_MEMBERS, NET_MEMBERS
+from brave_sim.decode.models.bandpower_lstm import BandPowerFrontEnd, BandPowerLSTMClassifier
+from brave_sim.decode.models.eegnet import EEGNetClassifier
+from brave_sim.decode.models.members import BUNDLED_MEMBERS, NET_MEMBERS
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS, CYTON_DAISY_SFREQ
 from tests.decode.conftest import make_mi_windows
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from brave_sim.cli import main
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.decode.online import OnlineDecoder
 from brave_sim.decode.operating_point import (Streamed, decide_all, pick_threshold, pooled,
                                               stream_session, tradeoff)

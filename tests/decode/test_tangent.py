@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from brave_sim.decode.baselines import make_ts_lr
-from brave_sim.decode.tangent import FILTER_BANK, TangentSpaceClassifier, band_covariances
+from brave_sim.decode.models.baselines import make_ts_lr
+from brave_sim.decode.models.tangent import FILTER_BANK, TangentSpaceClassifier, band_covariances
 from brave_sim.interfaces import CYTON_DAISY_SFREQ
 from tests.decode.conftest import make_mi_windows
 

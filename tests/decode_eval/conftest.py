@@ -1,7 +1,7 @@
 """Small real data for the evaluation tests: two EEGMMIDB subjects, imagery runs."""
 import pytest
 
-from brave_sim.decode.datasets import load_trials
+from brave_sim.decode.evaluation.datasets import load_trials
 
 EVENTS = "T1=left,T2=right"
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from brave_sim.cli import main
-from brave_sim.decode.transfer_eval import BASELINES, match_subjects, recording_subject
+from brave_sim.decode.evaluation.calibration import BASELINES, match_subjects, recording_subject
 from brave_sim.errors import BraveError
 
 EVENTS = "T1=left,T2=right"
@@ -93,8 +93,8 @@ def test_a_small_calibration_run(data_dir, tmp_path):
 
 def test_header_subjects_reach_trials_loaded_by_relative_path(tmp_path, monkeypatch):
     # the map is keyed by resolved path; trials loaded as "rel/x.fif" must still find their subject
-    from brave_sim.decode.datasets import TrialSet
-    from brave_sim.decode.transfer_eval import with_subjects
+    from brave_sim.decode.evaluation.datasets import TrialSet
+    from brave_sim.decode.evaluation.calibration import with_subjects
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "rec").mkdir()

@@ -121,7 +121,7 @@ def test_loso_on_synthetic_fif_sessions(tmp_path):
 def test_defaults_are_the_headline_configuration():
     """README, EEGMMIDB 49 subjects, unseen subjects (research/decoder/run_evaluations.sh loso_trial_es)."""
     from brave_sim.cli import build_parser
-    from brave_sim.decode.eval_cli import ensemble_settings
+    from brave_sim.decode.evaluation.cli import ensemble_settings
 
     args = build_parser().parse_args(["eval", "--train", "x.edf", "--events", EVENTS, "--out", "o"])
     assert (args.protocol, args.folds, args.align, args.window, args.step) == ("loso", 5, "euclidean", 500, 500)

@@ -3,7 +3,7 @@ import mne
 import numpy as np
 import pytest
 
-from brave_sim.decode.datasets import (expand_paths, load_trials, parse_event_map, subject_of, window_set,
+from brave_sim.decode.evaluation.datasets import (expand_paths, load_trials, parse_event_map, subject_of, window_set,
                                        windows_from_raw)
 from brave_sim.errors import BraveError
 

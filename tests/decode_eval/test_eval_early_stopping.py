@@ -1,8 +1,8 @@
 """Early stopping inside evaluate: validation subjects come from the training fold only."""
 import numpy as np
 
-from brave_sim.decode.datasets import TrialSet
-from brave_sim.decode.evaluate import default_model_factories, evaluate
+from brave_sim.decode.evaluation.datasets import TrialSet
+from brave_sim.decode.evaluation.evaluate import default_model_factories, evaluate
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS, CYTON_DAISY_SFREQ
 from tests.decode.conftest import make_mi_windows
 
@@ -55,7 +55,7 @@ def test_results_hold_per_subject_trial_vote_accuracy():
 
 
 def test_members_outside_the_ensemble_are_not_read_off_it():
-    from brave_sim.decode.evaluate import shared_members
+    from brave_sim.decode.evaluation.evaluate import shared_members
 
     factories = default_model_factories()
     assert shared_members(factories, {"ensemble": {"members": ["cnn", "rf", "ts"]}}) == {"cnn", "rf"}

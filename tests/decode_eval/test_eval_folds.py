@@ -5,9 +5,9 @@ from sklearn.neighbors import KNeighborsClassifier
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer
 
-from brave_sim.decode.baselines import align_per_subject
-from brave_sim.decode.datasets import TrialSet, window_set
-from brave_sim.decode.evaluate import evaluate, make_folds
+from brave_sim.decode.models.baselines import align_per_subject
+from brave_sim.decode.evaluation.datasets import TrialSet, window_set
+from brave_sim.decode.evaluation.evaluate import evaluate, make_folds
 from brave_sim.errors import BraveError
 
 

@@ -3,7 +3,7 @@ re-centring and for stacking folds of whole subjects."""
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from brave_sim.decode.evaluate import evaluate
+from brave_sim.decode.evaluation.evaluate import evaluate
 
 
 class _SubjectProbe(ClassifierMixin, BaseEstimator):
@@ -39,7 +39,7 @@ def test_loso_folds_pass_train_and_test_subjects_apart(two_subject_trials):
 
 
 def test_subject_stacked_ensemble_runs_in_evaluate(two_subject_trials):
-    from brave_sim.decode.evaluate import default_model_factories
+    from brave_sim.decode.evaluation.evaluate import default_model_factories
 
     factories = default_model_factories()
     res = evaluate(two_subject_trials, {"ensemble": factories["ensemble"], "ts_lr": factories["ts_lr"]},

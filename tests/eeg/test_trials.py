@@ -4,7 +4,7 @@ import mne
 import numpy as np
 import pytest
 
-from brave_sim.decode.datasets import trials_from_raw
+from brave_sim.decode.evaluation.datasets import trials_from_raw
 from brave_sim.decode.train import TrainSettings, trial_windows
 from brave_sim.eeg.recordings import DEFAULT_LABEL_MAP, labelled_trials, load_recording
 from brave_sim.eeg.trials import label_of, trial_spans, window_starts

@@ -36,7 +36,7 @@ def test_short_run_with_simulated_decoder_grasps_and_lifts(smoke_run):
 
 
 def test_summary_holds_the_honest_figures_of_its_own_event_log(smoke_run):
-    from brave_sim.study.decisions import decision_metrics, decisions_from_events
+    from brave_sim.metrics.decisions import decision_metrics, decisions_from_events
 
     out, summary = smoke_run
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]

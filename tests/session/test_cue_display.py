@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.session.cue_display import WebCueDisplay
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

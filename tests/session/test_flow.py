@@ -12,12 +12,12 @@ import pytest
 
 from brave_sim.cli import main
 from brave_sim.decode.bundle import load_bundle
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 from brave_sim.session.folder import SessionFolder
 
 pytestmark = pytest.mark.filterwarnings("ignore:pkg_resources is deprecated")
-FAST = "--epochs 1 --members rf,cnn --no-ica --step 50"
+FAST = "epochs=1 members=rf,cnn ica=false step=50"
 
 
 def new(tmp_path, name="ana", *extra, source="synthetic"):
@@ -113,11 +113,12 @@ def test_train_from_scratch_when_the_classes_are_not_the_cohorts(tmp_path):
 
 
 def test_train_options_that_are_not_brave_train_options(tmp_path, capsys):
-    folder = new(tmp_path, "cy", "--classes", "left,right,idle", "--train-options", "--epoks 3")
+    folder = new(tmp_path, "cy", "--classes", "left,right,idle", "--train-options", "epoks=3")
     calibrated(folder, ("left", "right", "idle"), trials=2)
     capsys.readouterr()
     assert main(["session", "train", "cy", "--root", str(tmp_path)]) == 2
-    assert "are not `brave train` options" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "epoks is not one of members, epochs" in err and err.count("\n") == 1
     assert steps_of(tmp_path, "cy")[-1] == ("train", "failed")
 
 

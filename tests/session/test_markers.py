@@ -5,7 +5,7 @@ import uuid
 import pylsl
 import pytest
 
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.session.clock_link import ClockLink
 from brave_sim.session.markers import END, REST, START, LslMarkerOutlet, TerminalCues
 
@@ -67,7 +67,7 @@ def test_an_inlet_receives_the_markers_in_order_at_the_cue_times():
 def test_cue_options_default_to_terminal_on_wall_time_and_none_on_simulated_time():
     from types import SimpleNamespace
 
-    from brave_sim.decode.cli import _cues
+    from brave_sim.session.calibrate_cli import _cues
 
     assert _cues(SimpleNamespace(source="synthetic", cues=None, markers=False)) == ("none", False)
     assert _cues(SimpleNamespace(source="lsl:cyton", cues=None, markers=False)) == ("terminal", True)

@@ -12,7 +12,7 @@ import mne
 import numpy as np
 import pytest
 
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 from brave_sim.session.recorder import (MARKERS_FILE, SAMPLES_FILE, STREAM_DIR, StreamRecorder,
@@ -152,7 +152,7 @@ def test_a_source_that_stops_is_one_sentence_and_the_recording_stays(tmp_path):
 CHILD = """
 import sys
 from pathlib import Path
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.session.recorder import StreamRecorder
 
 class Report:  # after the recorder: tells the parent what the recorder has been given

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from brave_sim.cli import main
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS, CYTON_DAISY_SFREQ
 from brave_sim.session.folder import SessionFolder
 from brave_sim.session.report import SECTIONS, build_report, chance_bound, travel_shares

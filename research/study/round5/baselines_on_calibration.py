@@ -1,5 +1,5 @@
 """Round 5's check that the decoder is not what limits a calibrated subject: CSP+LDA and TS+LR
-(brave_sim.decode.baselines) trained on the same calibration session as
+(brave_sim.decode.models.baselines) trained on the same calibration session as
 make_calibrated_bundles.py (cohort 7, seed 1000 + subject, `--trials` cues per class, the
 training path's filters, ICA and windows) and scored on its separate session (seed 2000 +
 subject, 10 cues per class), 3 classes.
@@ -18,8 +18,8 @@ def main() -> int:
     import mne
     import numpy as np
 
-    from brave_sim.decode.baselines import make_csp_lda, make_ts_lr
-    from brave_sim.decode.cli import record_calibration
+    from brave_sim.decode.models.baselines import make_csp_lda, make_ts_lr
+    from brave_sim.session.calibration import record_calibration
     from brave_sim.decode.train import TrainSettings, fit_ica, windows_of
 
     mne.set_log_level("ERROR")

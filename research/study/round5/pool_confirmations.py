@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from brave_sim.study.aggregate import success_within
-from brave_sim.study.metrics import wilson_interval
+from brave_sim.metrics.episode import wilson_interval
 from brave_sim.study.session import pooled_hitl_gain
 
 

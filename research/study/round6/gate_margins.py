@@ -79,7 +79,7 @@ def write_gate(bundle: Path, rows: list[dict], **about) -> dict:
 
 def synthetic_gate(bundle: Path, k: int) -> dict:
     """Subject k of cohort 7: the margin from its operating-point session (seed 3000 + k)."""
-    from brave_sim.decode.cli import record_calibration
+    from brave_sim.session.calibration import record_calibration
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.decode.operating_point import stream_session
     from research.study.make_calibrated_bundles import COHORT_SEED
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     report = {}
     if args.subjects[:1].upper() == "S":
-        from brave_sim.decode.datasets import read_recording
+        from brave_sim.decode.evaluation.datasets import read_recording
         from brave_sim.paths import shared_data_dir
         from research.study.make_replay_operating_points import EVENTS
 

@@ -15,7 +15,7 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
-from brave_sim.study.metrics import wilson_interval
+from brave_sim.metrics.episode import wilson_interval
 
 
 def _f(row, key):

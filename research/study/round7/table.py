@@ -22,7 +22,7 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
-from brave_sim.study.metrics import wilson_interval
+from brave_sim.metrics.episode import wilson_interval
 from research.study.round6.table import pooled, rows_of
 
 TRIAL_FILE = Path("docs/results/transfer_calibration/eegmmidb49_folds5_r04.json")

@@ -19,9 +19,9 @@ import numpy as np
 from sklearn.metrics import accuracy_score, balanced_accuracy_score, cohen_kappa_score, confusion_matrix
 from sklearn.model_selection import StratifiedKFold
 
-from brave_sim.decode.baselines import align_per_subject, make_csp_lda, make_ts_lr
-from brave_sim.decode.datasets import DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, window_set
-from brave_sim.decode.members import MEMBER_NAMES
+from brave_sim.decode.models.baselines import align_per_subject, make_csp_lda, make_ts_lr
+from brave_sim.decode.evaluation.datasets import DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, window_set
+from brave_sim.decode.models.members import MEMBER_NAMES
 from brave_sim.errors import BraveError
 from brave_sim.progress import tasks_of
 
@@ -44,19 +44,19 @@ class ModelUnavailable(Exception):
 # ----------------------------------------------------------------------------- models
 def _brave_models():
     try:
-        import brave_sim.decode as decode
+        import brave_sim.decode.models as decode
         return decode
     except ImportError as exc:  # pragma: no cover - the package itself always imports
         raise ModelUnavailable(str(exc)) from None
 
 
 def _member_factory(member: str) -> ModelFactory:
-    """One of the BRAVE ensemble's models (or the whole ensemble) from brave_sim.decode."""
+    """One of the BRAVE ensemble's models (or the whole ensemble) from brave_sim.decode.models."""
 
     def factory(sfreq, ch_names, seed, **params):
         decode = _brave_models()
         if not hasattr(decode, "BraveEnsemble"):
-            raise ModelUnavailable("brave_sim.decode has no BraveEnsemble")
+            raise ModelUnavailable("brave_sim.decode.models has no BraveEnsemble")
         cls = decode.BraveEnsemble  # a member alone is BraveEnsemble(members=(name,)): same settings
         if member != "ensemble":
             params = {"members": (member,), **params}
@@ -159,7 +159,7 @@ def shared_members(models: dict, model_params: dict) -> set[str]:
 
 
 class WithICA:
-    """A model behind the BRAVE ICA cleaning (brave_sim.decode.ica.ArtifactICA), fitted on the
+    """A model behind the BRAVE ICA cleaning (brave_sim.decode.models.ica.ArtifactICA), fitted on the
     training fold only: ICA is unsupervised, but it still must not see the test windows.
 
     ICA is fitted on non-overlapping training windows joined in time, then its one cleaning
@@ -170,7 +170,7 @@ class WithICA:
         self.model, self.sfreq, self.ch_names, self.stride, self.seed = model, sfreq, tuple(ch_names), stride, seed
 
     def fit(self, X, y, groups=None):
-        from brave_sim.decode.ica import ArtifactICA
+        from brave_sim.decode.models.ica import ArtifactICA
 
         self.ica_ = ArtifactICA(sfreq=self.sfreq, ch_names=self.ch_names, random_state=self.seed)
         self.ica_.fit(np.asarray(X)[::max(self.stride, 1)])

@@ -1,7 +1,7 @@
 """EEGNet-8,2 (Lawhern 2018, braindecode's EEGNetv4) as a scikit-learn classifier and member.
 
 The published cross-subject anchor on EEGMMIDB (about 82% for left vs right with 64 channels,
-Wang et al.). It trains like the project's other nets (brave_sim.decode.nets: seeded, one
+Wang et al.). It trains like the project's other nets (brave_sim.decode.models.nets: seeded, one
 thread, class-balanced AdamW, early stopping on held-out training subjects) on the same
 windows (n_windows, n_channels, n_samples) in µV, and exports to ONNX with them.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from brave_sim.decode.nets import _TorchWindowClassifier
+from brave_sim.decode.models.nets import _TorchWindowClassifier
 from brave_sim.errors import WindowTooShort
 
 

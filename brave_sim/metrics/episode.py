@@ -5,7 +5,7 @@ here is only the BCI-specific part: Wolpaw's bit rate over *independent* decisio
 joint-path measures. Wolpaw's formula assumes equiprobable classes and plain accuracy, which a
 mostly-rest episode inflates (a decoder always saying "idle" scores it); it is kept under
 `itr_wolpaw_bits_per_min` (and the older `itr_bits_per_min`) for older rows, while every
-headline uses the mutual-information rate of brave_sim.study.decisions (`itr_mi_bits_per_min`).
+headline uses the mutual-information rate of brave_sim.metrics.decisions (`itr_mi_bits_per_min`).
 """
 from __future__ import annotations
 

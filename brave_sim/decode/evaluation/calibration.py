@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brave_sim.decode.datasets import _SUBJECT_PATTERN, TrialSet, subject_of, window_set
+from brave_sim.decode.evaluation.datasets import _SUBJECT_PATTERN, TrialSet, subject_of, window_set
 from brave_sim.decode.transfer import METHODS, adapt, check_calibration
 from brave_sim.errors import BraveError
 from brave_sim.progress import tasks_of
@@ -91,7 +91,7 @@ def check_sessions(calibration: TrialSet, test: TrialSet, classes) -> None:
 # ---------------------------------------------------------------- one fold
 def transfer_fold(*args, **kwargs) -> dict:
     """`_transfer_fold` with MNE's per-fit log lines (CSP prints several) silenced."""
-    from brave_sim.decode.evaluate import _quiet_mne
+    from brave_sim.decode.evaluation.evaluate import _quiet_mne
 
     return _quiet_mne(_transfer_fold)(*args, **kwargs)
 
@@ -101,8 +101,8 @@ def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ense
                   step: int = 500, seed: int = 0, progress=None, log=lambda m: None) -> dict:
     """Train on `cohort`, adapt per test subject, score. Returns {subject: {model: trial and
     window predictions}} for `summarise`."""
-    from brave_sim.decode.baselines import align_per_subject, alignment_matrix, make_csp_lda, make_ts_lr
-    from brave_sim.decode.evaluate import _fit, _trial_vote
+    from brave_sim.decode.models.baselines import align_per_subject, alignment_matrix, make_csp_lda, make_ts_lr
+    from brave_sim.decode.evaluation.evaluate import _fit, _trial_vote
 
     classes = tuple(cohort.classes)
     test_subjects = list(dict.fromkeys(map(str, test.subjects)))
@@ -159,8 +159,8 @@ def summarise(per_subject: dict, classes, primary: str = ensemble_name("recentre
     """Pooled and per-subject scores of every model, and paired tests against the best baseline."""
     from scipy.stats import wilcoxon
 
-    from brave_sim.decode.evaluate import score_predictions
-    from brave_sim.study.metrics import wilson_interval
+    from brave_sim.decode.evaluation.evaluate import score_predictions
+    from brave_sim.metrics.episode import wilson_interval
 
     subjects = list(per_subject)
     names = list(per_subject[subjects[0]])
@@ -208,7 +208,7 @@ def evaluate_calibration(train_files, calibration_files, test_files, event_map: 
                          log=lambda m: None) -> dict:
     """`brave eval --train ... --calibration ... --test ...`: match subjects, load, check the
     calibration sessions (all before any training), run one fold, summarise."""
-    from brave_sim.decode.datasets import load_trials
+    from brave_sim.decode.evaluation.datasets import load_trials
 
     sides = match_subjects(calibration_files, test_files, train_files)
     subject_of_file = {str(Path(f).resolve()): s for s, v in sides.items()

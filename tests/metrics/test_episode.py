@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from brave_sim.study.metrics import (bootstrap_interval, cumulative_accuracy, independent_decisions,
+from brave_sim.metrics.episode import (bootstrap_interval, cumulative_accuracy, independent_decisions,
                                      information_transfer_rate, overshoot, path_efficiency,
                                      resample_curve, wilson_interval, wolpaw_bits)
 

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from brave_sim.decode.datasets import (DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, expand_paths, load_trials,
+from brave_sim.decode.evaluation.datasets import (DEFAULT_STEP, DEFAULT_WINDOW, TrialSet, expand_paths, load_trials,
                                        parse_event_map)
-from brave_sim.decode.evaluate import ALL_MODELS, DEFAULT_MODELS, EXTRA_NETS
+from brave_sim.decode.evaluation.evaluate import ALL_MODELS, DEFAULT_MODELS, EXTRA_NETS
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 from brave_sim.progress import Progress, add_quiet_flag
@@ -203,10 +203,10 @@ def run_eval(args) -> int:
 
 
 def run_calibration_eval(args, event_map) -> int:
-    """The calibration protocol (brave_sim.decode.transfer_eval): bad input before training."""
-    from brave_sim.decode.evaluate import default_model_factories
+    """The calibration protocol (brave_sim.decode.evaluation.calibration): bad input before training."""
+    from brave_sim.decode.evaluation.evaluate import default_model_factories
     from brave_sim.decode.transfer import METHODS
-    from brave_sim.decode.transfer_eval import evaluate_calibration
+    from brave_sim.decode.evaluation.calibration import evaluate_calibration
 
     if not args.test:
         raise BraveError("--calibration needs --test: the recordings each calibrated subject is scored on.")
@@ -256,7 +256,7 @@ def run_calibration_eval(args, event_map) -> int:
 
 def _evaluate(args, names, model_params, event_map, channels, band, sweep, train_files, test_files,
               progress) -> dict:
-    from brave_sim.decode.evaluate import default_model_factories, evaluate
+    from brave_sim.decode.evaluation.evaluate import default_model_factories, evaluate
 
     import torch
     torch.set_num_threads(1)
@@ -273,7 +273,7 @@ def _evaluate(args, names, model_params, event_map, channels, band, sweep, train
                          f"samples); give a shorter --window (and --step).")
     factories = default_model_factories()
     if args.ica:
-        from brave_sim.decode.evaluate import with_ica
+        from brave_sim.decode.evaluation.evaluate import with_ica
         stride = -(-args.window // args.step)  # non-overlapping windows for the ICA fit
         factories = {name: with_ica(f, stride) for name, f in factories.items()}
     t0 = time.time()
@@ -288,7 +288,7 @@ def _evaluate(args, names, model_params, event_map, channels, band, sweep, train
 
 
 def _write_and_print(args, results, event_map, band, model_params, train_files, test_files) -> None:
-    from brave_sim.decode.plots import plot_confusions, plot_sweep, plot_tsne
+    from brave_sim.decode.evaluation.plots import plot_confusions, plot_sweep, plot_tsne
 
     tsne = results.pop("_tsne_features")
     results.update(arguments={k: (v if isinstance(v, (int, float, str, list, type(None))) else str(v))

@@ -6,7 +6,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.ensemble import RandomForestClassifier
 from sklearn.utils.validation import check_is_fitted
 
-from brave_sim.decode.features import csp_log_variance, fit_csp_filters, window_statistics
+from brave_sim.decode.models.features import csp_log_variance, fit_csp_filters, window_statistics
 
 
 class RFClassifier(ClassifierMixin, BaseEstimator):

@@ -6,7 +6,7 @@ then reward a decoder that says "idle" almost always. These measures do not:
 
 * `itr_mi_*`: the mutual information between intended and decoded class, from the empirical
   joint distribution of the independent decisions (windows that do not overlap,
-  `metrics.independent_decisions`), times independent decisions per minute. A decoder that
+  `episode.independent_decisions`), times independent decisions per minute. A decoder that
   always says "idle" carries 0 bits whatever the rest share. Plug-in estimate; beside it the
   Miller-Madow first-order bias of that estimate (Miller 1955; for MI, Panzeri & Treves 1996,
   Network 7:87-107): (R-1)(C-1) / (2 N ln 2) bits per decision, R x C the classes seen, N the
@@ -86,7 +86,7 @@ def miller_madow_bias_bits(confusion) -> float:
 def mutual_information_itr(times, decoded, intended, window_s: float, classes=CLASSES) -> dict:
     """The MI bit rate over independent decisions: bits/decision, its Miller-Madow bias,
     decisions/min, bits/min, the decision count and the confusion matrix behind them."""
-    from brave_sim.study.metrics import independent_decisions
+    from brave_sim.metrics.episode import independent_decisions
 
     if window_s <= 0:
         raise ValueError("window_s must be positive")
@@ -169,7 +169,7 @@ def decision_metrics(times, decoded, intended, window_s: float, n_classes: int =
 
     `itr_bits_per_min` stays Wolpaw's figure (older rows and summaries hold it under that key);
     `itr_wolpaw_bits_per_min` names it explicitly and `itr_mi_bits_per_min` is the headline."""
-    from brave_sim.study.metrics import information_transfer_rate
+    from brave_sim.metrics.episode import information_transfer_rate
 
     times = np.asarray(times, dtype=float)
     if times.size == 0:

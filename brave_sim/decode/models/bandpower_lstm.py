@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from brave_sim.decode.nets import _TorchWindowClassifier
+from brave_sim.decode.models.nets import _TorchWindowClassifier
 from brave_sim.errors import WindowTooShort
 
 #: The bands (Hz, [lo, hi)) whose log power the LSTM reads, per channel.

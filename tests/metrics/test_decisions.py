@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from brave_sim.study.decisions import (balanced_accuracy, confusion_matrix, decision_metrics,
+from brave_sim.metrics.decisions import (balanced_accuracy, confusion_matrix, decision_metrics,
                                        false_movements_per_min, miller_madow_bias_bits,
                                        movement_recall, mutual_information_bits,
                                        mutual_information_itr, pooled_itr)
-from brave_sim.study.metrics import wolpaw_bits
+from brave_sim.metrics.episode import wolpaw_bits
 
 
 def test_perfect_equiprobable_three_classes_is_log2_3_bits_per_decision():

@@ -17,10 +17,10 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GroupKFold, KFold, StratifiedGroupKFold
 from sklearn.utils.validation import check_is_fitted
 
-from brave_sim.decode.features import apply_spatial, euclidean_alignment_matrix
-from brave_sim.decode.forest import RFClassifier
-from brave_sim.decode.members import KNOWN_MEMBERS, MEMBER_NAMES
-from brave_sim.decode.nets import CNNClassifier, LSTMClassifier
+from brave_sim.decode.models.features import apply_spatial, euclidean_alignment_matrix
+from brave_sim.decode.models.forest import RFClassifier
+from brave_sim.decode.models.members import KNOWN_MEMBERS, MEMBER_NAMES
+from brave_sim.decode.models.nets import CNNClassifier, LSTMClassifier
 from brave_sim.progress import tasks_of
 
 STACK_CV = ("trial", "subject")
@@ -29,7 +29,7 @@ STACK_CV = ("trial", "subject")
 class BraveEnsemble(ClassifierMixin, BaseEstimator):
     """The BRAVE decoder on windows (n_windows, n_channels, n_samples) in µV.
 
-    members: any subset of brave_sim.decode.members.KNOWN_MEMBERS; one member alone is that
+    members: any subset of brave_sim.decode.models.members.KNOWN_MEMBERS; one member alone is that
         model, unstacked. "ts": OAS covariance -> tangent space -> LR (the TS+LR baseline);
         "csp": CSP (6 components) -> shrinkage LDA (the CSP+LDA baseline); "eegnet": EEGNet-8,2
         (kernel 0.5 s, dropout 0.25); "bplstm": the LSTM on mu/beta log band powers.
@@ -101,13 +101,13 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
                                  batch_size=self.batch_size, random_state=self.random_state,
                                  n_threads=self.n_threads, **self._stopping())
         if name == "eegnet":
-            from brave_sim.decode.eegnet import EEGNetClassifier
+            from brave_sim.decode.models.eegnet import EEGNetClassifier
             return EEGNetClassifier(kernel_length=2 * max(4, round(0.256 * self.sfreq)),
                                     epochs=self.epochs, batch_size=self.batch_size,
                                     random_state=self.random_state, n_threads=self.n_threads,
                                     **self._stopping())
         if name == "bplstm":
-            from brave_sim.decode.bandpower_lstm import BandPowerLSTMClassifier
+            from brave_sim.decode.models.bandpower_lstm import BandPowerLSTMClassifier
             return BandPowerLSTMClassifier(sfreq=self.sfreq, hidden=self.lstm_hidden,
                                            dropout=min(self.dropout, 0.3), epochs=self.epochs,
                                            batch_size=self.batch_size,
@@ -117,10 +117,10 @@ class BraveEnsemble(ClassifierMixin, BaseEstimator):
             return RFClassifier(n_estimators=self.n_estimators, n_csp=self.n_csp,
                                 random_state=self.random_state, n_jobs=self.n_threads)
         if name == "ts":
-            from brave_sim.decode.tangent import TangentSpaceClassifier
+            from brave_sim.decode.models.tangent import TangentSpaceClassifier
             return TangentSpaceClassifier(sfreq=self.sfreq, random_state=self.random_state)
         if name == "csp":
-            from brave_sim.decode.baselines import CSPLDAClassifier
+            from brave_sim.decode.models.baselines import CSPLDAClassifier
             return CSPLDAClassifier()
         raise ValueError(f"unknown ensemble member {name!r}; choose from {KNOWN_MEMBERS}")
 

@@ -1,0 +1,33 @@
+"""`brave eval`: the decoders scored on folds that cannot leak (MOABB's evaluations, apart from
+the models and the runtime).
+
+    datasets      recordings -> labelled trials and windows, each with its trial and subject id
+    evaluate      `evaluate`: cross-validation over trials or subjects; every model on the same folds
+    calibration   the protocol of `brave eval --calibration`: cohort -> adapt on the wearer -> score
+    plots         confusion matrices, t-SNE, the window sweep
+    online_check  a bundle in the real online path on the synthetic source
+    cli           the `brave eval` command
+
+Names are imported on first use (PEP 562).
+"""
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "expand_paths": "datasets", "load_trials": "datasets", "parse_event_map": "datasets",
+    "subject_of": "datasets", "window_set": "datasets",
+    "default_model_factories": "evaluate",
+    "evaluate_calibration": "calibration",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'brave_sim.decode.evaluation' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"brave_sim.decode.evaluation.{module}"), name)
+    globals()[name] = value
+    return value

@@ -1,0 +1,35 @@
+"""The figures the loop, the study, the reports and `brave eval` all compute, kept below them all.
+
+    decisions  the honest closed-loop decision figures: mutual-information ITR, movement recall,
+               false movements per minute at rest, balanced accuracy
+    episode    Wolpaw's ITR over independent decisions, path efficiency, overshoot, accuracy
+               curves, Wilson and bootstrap intervals
+
+Names are imported on first use (PEP 562), so a light importer does not pay for scipy.
+"""
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "balanced_accuracy": "decisions", "confusion_matrix": "decisions",
+    "decision_metrics": "decisions", "decisions_from_events": "decisions",
+    "false_movements_per_min": "decisions", "movement_recall": "decisions",
+    "mutual_information_bits": "decisions", "mutual_information_itr": "decisions",
+    "pooled_itr": "decisions",
+    "bootstrap_interval": "episode", "cumulative_accuracy": "episode",
+    "independent_decisions": "episode", "information_transfer_rate": "episode",
+    "overshoot": "episode", "path_efficiency": "episode", "resample_curve": "episode",
+    "wilson_interval": "episode", "wolpaw_bits": "episode",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'brave_sim.metrics' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"brave_sim.metrics.{module}"), name)
+    globals()[name] = value
+    return value

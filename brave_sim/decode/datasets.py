@@ -213,9 +213,11 @@ def windows_from_raw(raw: mne.io.BaseRaw, event_map: dict[str, str] | str, windo
 
 def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHANNELS,
                 sfreq: float | None = CYTON_DAISY_SFREQ, band: tuple[float, float] | None = (8.0, 30.0),
-                tmin: float = 0.0, tmax: float | None = None, progress=None) -> TrialSet:
+                tmin: float = 0.0, tmax: float | None = None, progress=None, eog: str = "keep") -> TrialSet:
     """Read, pick, resample, band-pass (causal) and cut every file; trials of all files together.
-    `progress` (brave_sim.progress, None: silent) counts the files read."""
+    `eog="regress"` regresses the EOG derivations out of each recording after the band-pass
+    (brave_sim.decode.audit.regress_eog). `progress` (brave_sim.progress, None: silent) counts
+    the files read."""
     from brave_sim.progress import tasks_of
 
     if isinstance(event_map, str):
@@ -227,6 +229,11 @@ def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHA
     for path in files:
         task.update(f"reading {path.name}")
         raw = band_pass(read_recording(path, ch_names=ch_names, sfreq=sfreq), band)
+        if eog == "regress":
+            from brave_sim.decode.audit import regress_eog
+            regress_eog(raw)
+        elif eog != "keep":
+            raise BraveError(f"eog={eog!r} is neither 'keep' nor 'regress'.")
         if names is None:
             names, rate = tuple(raw.ch_names), float(raw.info["sfreq"])
         elif tuple(raw.ch_names) != names or abs(raw.info["sfreq"] - rate) > 1e-6:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -101,6 +102,13 @@ def register(subparsers) -> None:
     p.add_argument("--tsne-points", type=int, default=0,
                    help="held-out windows in the t-SNE plot (default 0: none; e.g. 1500)")
     p.add_argument("--title", default="", help="a title for the plots")
+    a = p.add_argument_group("confound audit", "what each model reaches from the eyes, in the same run "
+                             "(brave_sim.decode.audit, docs/evaluation.md)")
+    a.add_argument("--audit", default="all",
+                   help="comma list of ocular_only, below_4hz, eog_regressed, time; all (default) or none")
+    a.add_argument("--audit-time-models", default="ts_lr,csp_lda",
+                   help="models of the time-resolved curve (default ts_lr,csp_lda: 10 fits each; "
+                        "'all': every model scored)")
     add_quiet_flag(p)
     p.set_defaults(func=run_eval)
 
@@ -186,6 +194,7 @@ def run_eval(args) -> int:
     except ValueError:
         raise BraveError(f"--sweep {args.sweep!r} is not a comma list of window lengths in samples.") from None
     channels, band = _channels(args.channels), _band(args.band)
+    args.audit_parts = audit_parts(args.audit)
     train_files = expand_paths(args.train)
     test_files = expand_paths(args.test) if args.test else []
     if set(train_files) & set(test_files):
@@ -200,6 +209,21 @@ def run_eval(args) -> int:
                             test_files, progress)
     _write_and_print(args, results, event_map, band, model_params, train_files, test_files)
     return 0
+
+
+def audit_parts(text: str) -> tuple[str, ...]:
+    """--audit's parts: 'all', 'none' or a comma list of brave_sim.decode.audit.PARTS."""
+    from brave_sim.decode.audit import PARTS
+
+    if text.strip().lower() == "all":
+        return PARTS
+    if text.strip().lower() == "none":
+        return ()
+    parts = tuple(p.strip() for p in text.split(",") if p.strip())
+    bad = [p for p in parts if p not in PARTS]
+    if bad or not parts:
+        raise BraveError(f"--audit {text!r} must be all, none or a comma list of {', '.join(PARTS)}.")
+    return parts
 
 
 def run_calibration_eval(args, event_map) -> int:
@@ -260,14 +284,20 @@ def _evaluate(args, names, model_params, event_map, channels, band, sweep, train
 
     import torch
     torch.set_num_threads(1)
-    kw = dict(ch_names=channels, sfreq=args.sfreq, band=band, tmin=args.tmin, tmax=args.tmax)
-    trials = load_trials(train_files, event_map, progress=progress, **kw)
-    protocol, n_train = args.protocol, None
-    if test_files:
+    from brave_sim.decode.audit import Input
+
+    def load(inp: Input):
+        kw = dict(ch_names=channels, sfreq=args.sfreq, band=inp.band, tmin=inp.tmin, tmax=inp.tmax, eog=inp.eog)
+        trials = load_trials(train_files, event_map, progress=progress, **kw)
+        if not test_files:
+            return trials, None
         held = load_trials(test_files, event_map, progress=progress,
-                           **{**kw, "tmax": args.tmax or trials.data.shape[2] / trials.sfreq + args.tmin})
-        protocol, n_train = "holdout", len(trials)
-        trials = _concat(trials, held)
+                           **{**kw, "tmax": inp.tmax or trials.data.shape[2] / trials.sfreq + inp.tmin})
+        return _concat(trials, held), len(trials)
+
+    base = Input(band=band, tmin=args.tmin, tmax=args.tmax)
+    trials, n_train = load(base)
+    protocol = "holdout" if test_files else args.protocol
     if args.window > trials.data.shape[2]:
         raise BraveError(f"--window {args.window} is longer than the trials ({trials.data.shape[2]} "
                          f"samples); give a shorter --window (and --step).")
@@ -283,8 +313,32 @@ def _evaluate(args, names, model_params, event_map, channels, band, sweep, train
                        window=args.window, step=args.step, align=args.align, n_train_trials=n_train,
                        model_params=model_params, tsne_max_points=args.tsne_points, sweep_windows=sweep,
                        sweep_folds=args.sweep_folds, progress=progress, **quiet)
+    if getattr(args, "audit_parts", ()):
+        results["audit"], results["audit_settings"] = _audit(args, names, factories, model_params, protocol,
+                                                             load, base, (trials, n_train), progress, quiet)
     results["wall_seconds"] = round(time.time() - t0, 1)
     return results
+
+
+def _audit(args, names, factories, model_params, protocol, load, base, loaded, progress, quiet) -> tuple:
+    """The confound audit of every scored model, on the run's folds (brave_sim.decode.audit)."""
+    from brave_sim.decode.audit import run_audit
+    from brave_sim.decode.evaluate import evaluate
+
+    def score(trials, n_train, chosen, window):
+        return evaluate(trials, {m: factories[m] for m in chosen}, protocol=protocol, n_folds=args.folds,
+                        seed=args.seed, window=window or args.window, step=window or args.step,
+                        align=args.align, n_train_trials=n_train,
+                        model_params={m: p for m, p in model_params.items() if m in chosen},
+                        tsne_max_points=0, progress=progress, **quiet)
+
+    wanted = args.audit_time_models.strip().lower()
+    time_models = None if wanted == "all" else {m.strip() for m in wanted.split(",") if m.strip()} & set(names)
+    if time_models is not None and not time_models:
+        time_models = None  # none of the named ones scored: the curve of every model scored
+    log = quiet.get("log") or (lambda m: print(f"[eval] {m}", file=sys.stderr, flush=True))
+    return run_audit(score, load, base, loaded, {m: factories[m] for m in names}, parts=args.audit_parts,
+                     time_models=time_models, log=log)
 
 
 def _write_and_print(args, results, event_map, band, model_params, train_files, test_files) -> None:
@@ -310,4 +364,10 @@ def _write_and_print(args, results, event_map, band, model_params, train_files, 
                   f"kappa {entry['kappa']:.3f}  trial-vote {entry['trial_accuracy']:.3f}")
         else:
             print(f"{name:9s} unavailable: {entry['reason']}")
+    if results.get("audit"):
+        from brave_sim.decode.audit import describe
+        for note in results["audit_settings"]["notes"]:
+            print(f"audit: {note}")
+        for name, entry in results["audit"].items():
+            print(describe(name, entry))
     print(f"wrote {args.out / 'results.json'}")

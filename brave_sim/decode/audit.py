@@ -136,7 +136,9 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
     alignment; `window` None: the run's own window and step, else one window of that many
     samples per trial); `load(Input)` reads the same recordings with another input and returns
     (trials, n_train) as `loaded` holds them for `base`. `time_models`: the models of the time
-    curve (None: all of `models`).
+    curve (None: all of `models`). The ocular controls always see the ocular channels as the
+    recording has them, in the run's band (never EOG-regressed); the verdict judges the time
+    windows that lie inside the run's own trial span.
     """
     unknown = [p for p in parts if p not in PARTS]
     if unknown:
@@ -144,14 +146,18 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
     trials, n_train = loaded
     audit: dict = {name: {} for name in models}
     notes: list[str] = []
-    ocular, kind = ocular_channels(trials.ch_names)
-    settings = {"ocular_channels": list(ocular), "ocular_kind": kind, "ocular_limit": OCULAR_LIMIT,
+    eyes_input, ocular, kind = _eyes_input(load, base, trials)
+    settings = {"input": {"band": list(base.band) if base.band else None, "tmin": base.tmin, "tmax": base.tmax,
+                          "eog": base.eog},
+                "ocular_channels": list(ocular), "ocular_kind": kind, "ocular_limit": OCULAR_LIMIT,
                 "chance": round(1.0 / max(len(trials.classes), 1), 4), "parts": list(parts),
                 "time_windows_s": [list(w) for w in TIME_WINDOWS], "slow_band_hz": list(SLOW_BAND),
-                "eog_derivations": ["-".join(p) for p in eog_pairs(trials.ch_names)], "notes": notes}
+                "eog_derivations": ["-".join(p) for p in EOG_DERIVATIONS], "notes": notes}
     if kind == "frontal":
         notes.append(f"the montage has none of {', '.join(OCULAR)}; its frontal channels "
                      f"{', '.join(ocular)} stand in for the ocular ones.")
+    if not ocular and ("ocular_only" in parts or "time" in parts):
+        notes.append("no ocular or frontal channel in this montage: the ocular controls were not run.")
 
     def put(part, scores):
         for name, value in scores.items():
@@ -161,23 +167,28 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
         log(f"audit: {part}")
         return _scores(evaluate_fn(data, n, chosen, window))
 
-    if "ocular_only" in parts:
-        if ocular:
-            put("ocular_only", score("ocular_only", subset_channels(trials, ocular), n_train))
-        else:
-            notes.append("no ocular or frontal channel in this montage: the ocular-only control "
-                         "was not run.")
+    if "ocular_only" in parts and ocular:
+        eyes, n_eyes = load(eyes_input) if eyes_input is not None else (trials, n_train)
+        put("ocular_only", score("ocular_only", subset_channels(eyes, ocular), n_eyes))
     if "below_4hz" in parts:
-        put("below_4hz", score("below_4hz", *load(replace(base, band=SLOW_BAND))))
+        put("below_4hz", score("below_4hz", *load(replace(base, band=SLOW_BAND, eog="keep"))))
     if "eog_regressed" in parts:
-        if eog_pairs(trials.ch_names):
-            put("eog_regressed", score("eog_regressed", *load(replace(base, eog="regress"))))
+        if base.eog == "regress":
+            notes.append("the run itself is EOG-regressed: its own scores are the eog_regressed control.")
         else:
-            notes.append("the montage has neither F7-F8 nor Fp1-Fp2: the EOG regression was not run.")
+            try:
+                regressed = load(replace(base, eog="regress"))
+            except BraveError as exc:
+                notes.append(f"the EOG regression was not run: {exc}")
+            else:
+                put("eog_regressed", score("eog_regressed", *regressed))
     if "time" in parts:
         chosen = {n: f for n, f in models.items() if time_models is None or n in time_models}
         t0, t1 = TIME_WINDOWS[0][0], TIME_WINDOWS[-1][1]
-        long, n_long = load(replace(base, tmin=t0, tmax=t1))
+        span = replace(base, tmin=t0, tmax=t1)
+        long, n_long = load(span)
+        eyes_long, n_eyes = (load(replace(eyes_input, tmin=t0, tmax=t1)) if eyes_input is not None
+                             else (long, n_long))
         curves = {n: {"all": [], "ocular": []} for n in chosen}
         for a, b in TIME_WINDOWS:
             cut = crop(long, a, b, t0)
@@ -185,24 +196,43 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
             for name, value in score(f"time {a:+.1f}..{b:+.1f} s", cut, n_long, chosen, width).items():
                 curves[name]["all"].append(value.get("accuracy"))
             if ocular:
-                eyes = subset_channels(cut, ocular)
-                for name, value in score(f"time {a:+.1f}..{b:+.1f} s, ocular", eyes, n_long, chosen,
+                eyes = subset_channels(crop(eyes_long, a, b, t0), ocular)
+                for name, value in score(f"time {a:+.1f}..{b:+.1f} s, ocular", eyes, n_eyes, chosen,
                                          width).items():
                     curves[name]["ocular"].append(value.get("accuracy"))
         for name, curve in curves.items():
             audit[name]["time"] = {"windows_s": [list(w) for w in TIME_WINDOWS], **curve}
     for name, entry in audit.items():
-        entry.update(verdict(entry))
+        entry.update(verdict(entry, base.tmin, base.tmax))
     return audit, settings
 
 
-def verdict(entry: dict) -> dict:
-    """`reads_eyes` / `brain_only` from a model's audit entry (None where nothing ocular was run)."""
+def _eyes_input(load, base: Input, trials):
+    """(Input to load for the ocular controls or None: the run's trials will do, channels, kind)."""
+    ocular, kind = ocular_channels(trials.ch_names)
+    if ocular and base.eog == "keep":
+        return None, ocular, kind
+    wider = replace(base, eog="keep", channels=None if ocular else OCULAR)
+    try:
+        eyes, _ = load(wider)
+    except BraveError:
+        return None, (), "none"
+    ocular, kind = ocular_channels(eyes.ch_names)
+    return (wider, ocular, kind) if ocular else (None, (), "none")
+
+
+def verdict(entry: dict, tmin: float = 0.0, tmax: float | None = None) -> dict:
+    """`reads_eyes` / `brain_only` from a model's audit entry (None where nothing ocular was run).
+
+    Judged: the ocular-only score, and the ocular time windows inside [tmin, tmax] s."""
     seen = []
     ocular = entry.get("ocular_only", {})
     if ocular.get("accuracy") is not None:
         seen.append(ocular["accuracy"])
-    seen += [a for a in entry.get("time", {}).get("ocular", []) if a is not None]
+    curve = entry.get("time", {})
+    for (a, b), acc in zip(curve.get("windows_s", []), curve.get("ocular", [])):
+        if acc is not None and a >= tmin - 1e-9 and (tmax is None or b <= tmax + 1e-9):
+            seen.append(acc)
     if not seen:
         return {"reads_eyes": None, "brain_only": None, "ocular_max": None}
     worst = max(seen)

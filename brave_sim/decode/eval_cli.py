@@ -75,6 +75,9 @@ def register(subparsers) -> None:
     p.add_argument("--tmin", type=float, default=0.0, help="trial start after the cue (s)")
     p.add_argument("--tmax", type=float, help="trial end after the cue (s; default: annotation duration)")
     p.add_argument("--band", default="8,30", help="causal band-pass 'LO,HI' Hz applied to the recording, or none")
+    p.add_argument("--eog", choices=("keep", "regress"), default="keep",
+                   help="regress: the EOG derivations F7-F8, Fp1-Fp2 regressed out of the other channels "
+                        "and their electrodes dropped (brave_sim.decode.audit.regress_eog)")
     p.add_argument("--channels", default="cyton",
                    help="cyton (the 16 Cyton+Daisy positions), file (the file's EEG channels) or a comma list")
     p.add_argument("--sfreq", type=float, default=125.0, help="resample to this rate (Hz)")
@@ -287,7 +290,8 @@ def _evaluate(args, names, model_params, event_map, channels, band, sweep, train
     from brave_sim.decode.audit import Input
 
     def load(inp: Input):
-        kw = dict(ch_names=channels, sfreq=args.sfreq, band=inp.band, tmin=inp.tmin, tmax=inp.tmax, eog=inp.eog)
+        kw = dict(ch_names=channels if inp.channels is None else inp.channels, sfreq=args.sfreq, band=inp.band,
+                  tmin=inp.tmin, tmax=inp.tmax, eog=inp.eog)
         trials = load_trials(train_files, event_map, progress=progress, **kw)
         if not test_files:
             return trials, None
@@ -295,7 +299,7 @@ def _evaluate(args, names, model_params, event_map, channels, band, sweep, train
                            **{**kw, "tmax": inp.tmax or trials.data.shape[2] / trials.sfreq + inp.tmin})
         return _concat(trials, held), len(trials)
 
-    base = Input(band=band, tmin=args.tmin, tmax=args.tmax)
+    base = Input(band=band, tmin=args.tmin, tmax=args.tmax, eog=args.eog)
     trials, n_train = load(base)
     protocol = "holdout" if test_files else args.protocol
     if args.window > trials.data.shape[2]:

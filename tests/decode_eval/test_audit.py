@@ -125,16 +125,43 @@ def test_brave_eval_writes_the_audit_beside_each_model(data_dir, tmp_path, capsy
     assert "ts_lr     audit:" in capsys.readouterr().out
 
 
-def test_an_audit_on_a_montage_without_ocular_channels_says_so_and_goes_on(data_dir, tmp_path, capsys):
+def test_picked_channels_without_the_eyes_still_get_the_ocular_control(data_dir, tmp_path):
     files = [str(data_dir / f"eeg/eegmmidb16/{s}/{s}R04.edf") for s in ("S002", "S003")]
     code = main(["eval", "--train", *files, "--events", EVENTS, "--out", str(tmp_path), "--models", "ts_lr",
-                 "--channels", "C3,C4,P3,P4,O1,O2,T7,T8", "--folds", "2", "--audit", "ocular_only,eog_regressed",
-                 "--quiet"])
+                 "--channels", "C3,C4,P3,P4,O1,O2,T7,T8", "--folds", "2", "--audit", "ocular_only", "--quiet"])
     assert code == 0
     results = json.loads((tmp_path / "results.json").read_text())
+    assert results["audit_settings"]["ocular_channels"] == ["Fp1", "Fp2", "F7", "F8"]
+    assert 0.0 <= results["audit"]["ts_lr"]["ocular_only"]["accuracy"] <= 1.0
+
+
+def _central_only_recordings(folder, n_subjects=2, n_trials=16):
+    names = ["C3", "Cz", "C4", "P3", "Pz", "P4", "O1", "O2"]
+    rng = np.random.default_rng(3)
+    paths = []
+    for s in range(n_subjects):
+        n = int((n_trials * 6 + 4) * SFREQ)
+        raw = mne.io.RawArray(rng.normal(0, 10e-6, (len(names), n)), mne.create_info(names, SFREQ, "eeg"),
+                              verbose="error")
+        onsets = 2.0 + 6.0 * np.arange(n_trials)
+        raw.set_annotations(mne.Annotations(onsets, 4.0, ["T1", "T2"] * (n_trials // 2)))
+        path = folder / f"S{s + 10:03d}_raw.fif"
+        raw.save(path, verbose="error")
+        paths.append(str(path))
+    return paths
+
+
+def test_an_audit_on_a_montage_without_ocular_channels_says_so_and_goes_on(tmp_path, capsys):
+    files = _central_only_recordings(tmp_path)
+    code = main(["eval", "--train", *files, "--events", EVENTS, "--out", str(tmp_path / "out"), "--models",
+                 "ts_lr", "--channels", "file", "--folds", "2", "--audit", "ocular_only,eog_regressed,time",
+                 "--quiet"])
+    assert code == 0
+    results = json.loads((tmp_path / "out/results.json").read_text())
     assert results["models"]["ts_lr"]["available"]
     notes = results["audit_settings"]["notes"]
-    assert any("ocular" in n for n in notes) and any("EOG" in n for n in notes)
+    assert any("ocular controls were not run" in n for n in notes) and any("EOG" in n for n in notes)
+    assert results["audit"]["ts_lr"]["reads_eyes"] is None
     assert "audit: no ocular" in capsys.readouterr().out
 
 

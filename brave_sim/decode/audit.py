@@ -138,7 +138,7 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
     (trials, n_train) as `loaded` holds them for `base`. `time_models`: the models of the time
     curve (None: all of `models`). The ocular controls always see the ocular channels as the
     recording has them, in the run's band (never EOG-regressed); the verdict judges the time
-    windows that lie inside the run's own trial span.
+    windows that overlap the run's own trial span.
     """
     unknown = [p for p in parts if p not in PARTS]
     if unknown:
@@ -224,14 +224,14 @@ def _eyes_input(load, base: Input, trials):
 def verdict(entry: dict, tmin: float = 0.0, tmax: float | None = None) -> dict:
     """`reads_eyes` / `brain_only` from a model's audit entry (None where nothing ocular was run).
 
-    Judged: the ocular-only score, and the ocular time windows inside [tmin, tmax] s."""
+    Judged: the ocular-only score, and every ocular time window that overlaps [tmin, tmax] s."""
     seen = []
     ocular = entry.get("ocular_only", {})
     if ocular.get("accuracy") is not None:
         seen.append(ocular["accuracy"])
     curve = entry.get("time", {})
     for (a, b), acc in zip(curve.get("windows_s", []), curve.get("ocular", [])):
-        if acc is not None and a >= tmin - 1e-9 and (tmax is None or b <= tmax + 1e-9):
+        if acc is not None and b > tmin + 1e-9 and (tmax is None or a < tmax - 1e-9):
             seen.append(acc)
     if not seen:
         return {"reads_eyes": None, "brain_only": None, "ocular_max": None}

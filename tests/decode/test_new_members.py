@@ -108,7 +108,7 @@ def test_brave_eval_scores_eegnet_and_bplstm_with_early_stopping(data_dir, tmp_p
     from brave_sim.cli import main
 
     files = [str(data_dir / f"eeg/eegmmidb16/{s}/{s}R04.edf") for s in ("S002", "S003", "S004")]
-    code = main(["eval", "--train", *files, "--events", "T1=left,T2=right", "--out", str(tmp_path),
+    code = main(["eval", "--audit", "none", "--train", *files, "--events", "T1=left,T2=right", "--out", str(tmp_path),
                  "--models", "eegnet,bplstm,ts_lr", "--folds", "3", "--quiet",
                  "--set", "eegnet.epochs=1", "--set", "bplstm.epochs=2"])
     assert code == 0

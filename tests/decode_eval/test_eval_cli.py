@@ -18,7 +18,7 @@ EARLIER = ["--protocol", "within", "--window", "150", "--step", "25", "--align",
 @pytest.fixture(scope="module")
 def eval_run(data_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("eval")
-    code = main(["eval", "--train", str(data_dir / "eeg/eegmmidb16/S002"), "--events", EVENTS, "--out", str(out),
+    code = main(["eval", "--audit", "none", "--train", str(data_dir / "eeg/eegmmidb16/S002"), "--events", EVENTS, "--out", str(out),
                  *EARLIER, "--folds", "2", "--step", "75", "--sweep", "100,150", "--sweep-folds", "1",
                  "--tsne-points", "120", *TINY])
     return code, out
@@ -49,7 +49,7 @@ def test_plots_are_written(eval_run):
 
 def test_holdout_run_on_other_recordings(data_dir, tmp_path):
     subject = data_dir / "eeg/eegmmidb16/S002"
-    code = main(["eval", "--train", str(subject / "S002R04.edf"), str(subject / "S002R08.edf"),
+    code = main(["eval", "--audit", "none", "--train", str(subject / "S002R04.edf"), str(subject / "S002R08.edf"),
                  "--test", str(subject / "S002R12.edf"), "--events", EVENTS, "--out", str(tmp_path),
                  "--models", "csp_lda,ts_lr", "--sweep", "none", "--tsne-points", "0"])
     assert code == 0
@@ -80,7 +80,7 @@ def test_bad_input_is_one_sentence_and_exit_2(data_dir, tmp_path, capsys, bad, m
             "--models": ["csp_lda,ts_lr"], "--sweep": ["none"]}
     for i in range(0, len(bad), 2):
         args[bad[i]] = [recording if v == "SAME" else v for v in bad[i + 1:i + 2]]
-    argv = ["eval"] + [tok for key, vals in args.items() for tok in (key, *vals)]
+    argv = ["eval", "--audit", "none"] + [tok for key, vals in args.items() for tok in (key, *vals)]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
@@ -88,7 +88,7 @@ def test_bad_input_is_one_sentence_and_exit_2(data_dir, tmp_path, capsys, bad, m
 
 
 def test_ica_option_fits_on_training_windows(data_dir, tmp_path):
-    code = main(["eval", "--train", str(data_dir / "eeg/eegmmidb16/S002/S002R04.edf"), "--events", EVENTS,
+    code = main(["eval", "--audit", "none", "--train", str(data_dir / "eeg/eegmmidb16/S002/S002R04.edf"), "--events", EVENTS,
                  "--out", str(tmp_path), *EARLIER, "--folds", "2", "--band", "1,40", "--ica", "--models", "csp_lda",
                  "--sweep", "none", "--tsne-points", "50"])
     assert code == 0
@@ -106,7 +106,7 @@ def test_loso_on_synthetic_fif_sessions(tmp_path):
         raw = synthesize_session(subject, 6, ("left", "right", "idle"), seed=subject.subject_id)
         raw.save(data / f"S{subject.subject_id:03d}_raw.fif", verbose="error")
     out = tmp_path / "out"
-    code = main(["eval", "--train", str(data), "--events", "left=left,right=right,idle=idle", "--out", str(out),
+    code = main(["eval", "--audit", "none", "--train", str(data), "--events", "left=left,right=right,idle=idle", "--out", str(out),
                  "--protocol", "loso", "--align", "euclidean", "--models", "csp_lda,ts_lr", "--sweep", "none",
                  "--tsne-points", "0"])
     assert code == 0
@@ -123,7 +123,7 @@ def test_defaults_are_the_headline_configuration():
     from brave_sim.cli import build_parser
     from brave_sim.decode.evaluation.cli import ensemble_settings
 
-    args = build_parser().parse_args(["eval", "--train", "x.edf", "--events", EVENTS, "--out", "o"])
+    args = build_parser().parse_args(["eval", "--audit", "none", "--train", "x.edf", "--events", EVENTS, "--out", "o"])
     assert (args.protocol, args.folds, args.align, args.window, args.step) == ("loso", 5, "euclidean", 500, 500)
     assert (args.sweep, args.tsne_points, args.models) == ("none", 0, "ensemble,lstm,cnn,rf,eegnet,csp_lda,ts_lr")
     assert ensemble_settings(args) == {"cv": 3, "stack_cv": "subject", "val_fraction": 0.2, "patience": 6}
@@ -135,7 +135,7 @@ def three_subjects(data_dir):
 
 
 def test_a_default_run_shows_progress_lines_with_unit_counts(three_subjects, tmp_path, capsys):
-    code = main(["eval", "--train", *three_subjects, "--events", EVENTS, "--out", str(tmp_path),
+    code = main(["eval", "--audit", "none", "--train", *three_subjects, "--events", EVENTS, "--out", str(tmp_path),
                  "--models", "ensemble,cnn,ts_lr", "--folds", "3", "--set", "ensemble.epochs=1",
                  "--set", "ensemble.n_estimators=10"])
     assert code == 0
@@ -153,7 +153,7 @@ def test_a_default_run_shows_progress_lines_with_unit_counts(three_subjects, tmp
 
 
 def test_quiet_shows_no_progress(three_subjects, tmp_path, capsys):
-    code = main(["eval", "--train", *three_subjects, "--events", EVENTS, "--out", str(tmp_path),
+    code = main(["eval", "--audit", "none", "--train", *three_subjects, "--events", EVENTS, "--out", str(tmp_path),
                  "--models", "ts_lr", "--quiet"])
     assert code == 0
     captured = capsys.readouterr()

@@ -4,6 +4,7 @@ the models and the runtime).
     datasets      recordings -> labelled trials and windows, each with its trial and subject id
     evaluate      `evaluate`: cross-validation over trials or subjects; every model on the same folds
     calibration   the protocol of `brave eval --calibration`: cohort -> adapt on the wearer -> score
+    audit         the confound audit: each model on the ocular channels, below 4 Hz, EOG regressed, by time
     plots         confusion matrices, t-SNE, the window sweep
     online_check  a bundle in the real online path on the synthetic source
     cli           the `brave eval` command

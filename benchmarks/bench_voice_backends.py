@@ -27,6 +27,8 @@ def _child(backend: str, data: str, out: str, limit: int | None, model_dir: str 
     os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     from brave_sim.voice.evaluate import evaluate
     from brave_sim.voice.recognizer import CommandRecognizer
+    from research.voice.backends import register
+    register()   # the research back-ends (kws, embed, fusion, ...)
     result = evaluate(data, CommandRecognizer(backend, model_dir=model_dir), limit)
     Path(out).write_text(json.dumps(result))
 

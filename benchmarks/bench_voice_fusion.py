@@ -13,10 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # research/ is not installed
 
 
 def main() -> int:
@@ -30,7 +33,9 @@ def main() -> int:
     from brave_sim.voice.dataset import SILENCE, list_clips
     from brave_sim.voice.evaluate import seen_speakers, summarise
     from brave_sim.voice.recognizer import CommandRecognizer
+    from research.voice.backends import register
 
+    register()   # `fusion` is a research back-end
     rec = CommandRecognizer("fusion", model_dir=a.model_dir)
     seen = seen_speakers(rec)
     clips = [c for c in list_clips(a.data or shared_data_dir() / "speech") if c.speaker is None or c.speaker not in seen]

@@ -35,7 +35,7 @@ def main() -> int:
 
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.vad import SileroVAD
     from brave_sim.voice.vocabulary import DEFAULT
     from research.voice._embed_cv import embed_out_of_fold
@@ -48,7 +48,7 @@ def main() -> int:
     a = p.parse_args()
     torch.set_num_threads(1)
     data, cache = shared_data_dir() / "speech", default_cache_dir() / "fusion"
-    rows = heldout_utterances(data, MODELS_DIR / "kws_split.json", SileroVAD())
+    rows = heldout_utterances(data, KWS_SPLIT, SileroVAD())
     folds = speaker_folds([s for s in rows["speaker"] if s])
     emb = embed_out_of_fold(data, rows, folds, cache, 1)
     passed = np.array([s is not None for s in rows["speech"]])

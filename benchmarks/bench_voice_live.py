@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_voice_live.py [--clips 40] [--gap 1.2] [--backend NAME]
 
-A private PulseAudio with a null sink (brave_sim.voice.soundserver) stands in for the room: each
+A private PulseAudio with a null sink (tests.helpers.soundserver) stands in for the room: each
 clip is written into the sink through one pacat pipe kept open, so the moment it is handed to
 the server is known; LiveInput hears the sink's monitor through PortAudio and ALSA's pulse plugin,
 the Endpointer cuts the utterance, a VoiceListener recognises it. End of speech = the time the
@@ -43,10 +43,10 @@ def speech_end_s(vad, samples) -> float:
 
 def pick_clips(n: int):
     from brave_sim.paths import shared_data_dir
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.dataset import load_split, speaker_of
 
-    val = set(load_split(MODELS_DIR / "kws_split.json")["speakers"]["val"])
+    val = set(load_split(KWS_SPLIT)["speakers"]["val"])
     per_word = {w: [p for p in sorted((shared_data_dir() / "speech" / w).glob("*.wav")) if speaker_of(p) in val]
                 for w in WORDS}
     clips, i = [], 0
@@ -63,7 +63,7 @@ def main() -> int:
     p.add_argument("--backend", default=None, help="recogniser back-end (default: the shipped default)")
     a = p.parse_args()
 
-    from brave_sim.voice.soundserver import SoundServer
+    from tests.helpers.soundserver import SoundServer
 
     server = SoundServer(tempfile.mkdtemp(prefix="brave-pulse-")).start()
     os.environ.update(server.env)  # before PortAudio starts in this process

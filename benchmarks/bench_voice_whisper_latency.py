@@ -31,13 +31,13 @@ def main() -> int:
 
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import read_wav
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.dataset import list_clips, load_split
     from brave_sim.voice.vad import SileroVAD
     from brave_sim.voice.vocabulary import DEFAULT
-    from brave_sim.voice.whisper_scores import WhisperScorer
+    from brave_sim.voice.recognizers.whisper_scores import WhisperScorer
 
-    val = set(load_split(MODELS_DIR / "kws_split.json")["speakers"]["val"])
+    val = set(load_split(KWS_SPLIT)["speakers"]["val"])
     vad = SileroVAD()
     utts = []
     for c in list_clips(shared_data_dir() / "speech"):

@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+from pathlib import Path
+
+from brave_sim.errors import BraveError
 
 
 def file_sha256(path: str | os.PathLike) -> str:
@@ -12,3 +15,14 @@ def file_sha256(path: str | os.PathLike) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
+
+
+def check_sha256(path: str | os.PathLike, want: str | None, what: str, fix: str = "restore it or retrain") -> None:
+    """The one check of a file against the sha256 recorded for it: a file that is missing, or whose
+    sha256 is not `want` (None: no hash was recorded), is refused with one BraveError sentence
+    naming `what` it is, its path, and `fix`; a matching file returns quietly."""
+    path = Path(path)
+    if not path.is_file():
+        raise BraveError(f"{what} ({path}) is missing; {fix}.")
+    if want is None or file_sha256(path) != want:
+        raise BraveError(f"{what} ({path}) was altered: it does not match the hash it was recorded with; {fix}.")

@@ -26,10 +26,10 @@ from brave_sim.errors import BraveError
 from brave_sim.interfaces import Command
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import SAMPLE_RATE, espeak, read_wav
-from brave_sim.voice.backends import MODELS_DIR
 from brave_sim.voice.dataset import load_split, speaker_of
 from brave_sim.voice.listener import Utterance, VoiceListener
 from brave_sim.voice.recognizer import DEFAULT_BACKEND, CommandRecognizer
+from brave_sim.voice.recognizers import KWS_SPLIT
 
 CLIP_SOURCES = ("speech-commands", "espeak")
 
@@ -44,7 +44,7 @@ class ClipPicker:
         self.source = source
         self.rng = np.random.default_rng(seed)
         self.speech_dir = Path(speech_dir) if speech_dir else shared_data_dir() / "speech"
-        split = load_split(split_path or MODELS_DIR / "kws_split.json")
+        split = load_split(split_path or KWS_SPLIT)
         self.speakers = set(split["speakers"]["test"])
         self.variants = list(split["espeak_variants"]["test"])
         self.accents = list(split["espeak_accents"])

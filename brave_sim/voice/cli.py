@@ -13,8 +13,7 @@ example (the default back-end on the development clips, at most 50 per word fold
 
 
 def register(subparsers) -> None:
-    from brave_sim.voice.backends import BACKENDS
-    from brave_sim.voice.recognizer import DEFAULT_BACKEND
+    from brave_sim.voice.recognizers import DEFAULT_BACKEND, names
 
     p = subparsers.add_parser("voice-eval", help="measure a voice back-end on a folder of word folders",
                               description="Per-word accuracy, confusion matrix, false accepts and latency "
@@ -22,12 +21,13 @@ def register(subparsers) -> None:
                               epilog=VOICE_EVAL_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("dir", type=Path, help="folder with one sub-folder per word, _unknown_ and _silence_")
     p.add_argument("--out", type=Path, default=None, help="write voice_eval.json and confusion.png here")
-    p.add_argument("--backend", default=DEFAULT_BACKEND, choices=BACKENDS)
-    p.add_argument("--model-dir", type=Path, default=None, help="model folder (kws, embed, fusion, whisper)")
+    p.add_argument("--backend", default=DEFAULT_BACKEND, choices=names())   # the shipped ones, plus any registered
+    p.add_argument("--model-dir", type=Path, default=None,
+                   help="the back-end's model folder (whisper: a local faster-whisper model)")
     p.add_argument("--limit", type=int, default=None, help="at most N clips per folder")
     p.add_argument("--profile", type=Path, default=None, help="a voice profile (brave voice-enroll) to load")
     p.add_argument("--all-noise", action="store_true",
-                   help="count every _silence_ file (before round 7), not only the test noise files of a "
+                   help="count every _silence_ file, not only the test noise files of a "
                         "back-end with a split")
     add_quiet_flag(p)
     p.set_defaults(func=voice_eval)
@@ -44,7 +44,7 @@ def register(subparsers) -> None:
     q.add_argument("--clip-source", default="speech-commands", choices=("speech-commands", "espeak"))
     q.add_argument("--seconds", type=float, default=10.0, help="how long --mic listens")
     q.add_argument("--seed", type=int, default=0)
-    q.add_argument("--backend", default=DEFAULT_BACKEND, choices=BACKENDS)
+    q.add_argument("--backend", default=DEFAULT_BACKEND, choices=names())
     q.add_argument("--model-dir", type=Path, default=None)
     q.add_argument("--profile", type=Path, default=None, help="a voice profile (brave voice-enroll) to load")
     q.set_defaults(func=listen)

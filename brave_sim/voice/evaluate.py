@@ -7,7 +7,7 @@ Clips of speakers a trained back-end saw (train or threshold tuning, see kws_spl
 left out, so its figures are for voices it never heard; likewise, for a back-end with a split,
 only the noise files of the test part (`dataset.noise_part(path) == "test"`) count: the train
 noise was learned from and the validation noise set thresholds (`all_noise=True` counts every
-noise file, as before round 7). Latency is the compute time from the
+noise file). Latency is the compute time from the
 end of the utterance to the command (VAD + recogniser), one thread.
 """
 from __future__ import annotations

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.hashing import file_sha256
+from brave_sim.hashing import check_sha256
 
 PROFILE_JSON = "profile.json"
 FORMAT = "brave-voice-profile/1"
@@ -37,7 +37,7 @@ class VoiceProfile:
         return list(self.meanings)
 
     def matcher(self):
-        from brave_sim.voice.enrolled import EnrolledWords
+        from brave_sim.voice.recognizers.enrolled import EnrolledWords
         return EnrolledWords(self.words, self.windows, self.clip_words)
 
 
@@ -83,13 +83,16 @@ def load_profile(folder: str | os.PathLike) -> VoiceProfile:
         if meta.get("format") != FORMAT:
             raise ValueError(f"format {meta.get('format')!r}, not {FORMAT}")
         name = meta["embeddings_file"]
-        if Path(name).name != name or file_sha256(folder / name) != meta["sha256"][name]:
-            raise ValueError(f"{name} does not match its hash")
+        if Path(name).name != name:
+            raise ValueError(f"{name} is not a file name")
+        check_sha256(folder / name, meta["sha256"].get(name), "its embeddings file", fix="enrol again or restore it")
         windows = load_file(str(folder / name))["windows"]
         clip_words = [str(w) for w in meta["clip_words"]]
         meanings = {str(w): (str(m[0]), m[1]) for w, m in meta["meanings"].items()}
         if len(clip_words) != len(windows) or not meanings or not set(clip_words) <= set(meanings):
             raise ValueError("its clips and words disagree")
+    except BraveError as exc:
+        raise BraveError(f"the voice profile at {folder} is damaged: {exc}") from None
     except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError) as exc:
         raise BraveError(f"the voice profile at {folder} is damaged ({exc}); enrol again or restore it.") from None
     return VoiceProfile(meanings, windows, clip_words, [str(s) for s in meta.get("sources", [])])

@@ -11,32 +11,30 @@ import numpy as np
 
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import Command
-from brave_sim.voice.backends import make_backend
+from brave_sim.voice.recognizers import DEFAULT_BACKEND, make_backend
 from brave_sim.voice.vad import SileroVAD
 from brave_sim.voice.vocabulary import DEFAULT, Vocabulary
 
-# the best measured back-end on held-out speakers (docs/voice.md, round 5): 91.6% right at 1.1% / 0%
-# false accepts, against embed 89.6% at 2.1% and kws 77.9% at 1.6%
-DEFAULT_BACKEND = "fusion-embed"
+__all__ = ["DEFAULT_BACKEND", "CommandRecognizer"]
 
 
 class CommandRecognizer:
     """Recognise one command word in 16 kHz mono int16 audio of one utterance.
 
-    backend: "embed" (Google's pretrained speech embedding + a head trained here; default: best
-    measured figures), "kws" (the keyword spotter trained from scratch), "fusion", "pocketsphinx"
-    or "whisper" (needs `model_dir`, a local faster-whisper model). `vad=None` skips the VAD
-    (the audio is then taken to be speech). `last_timing` holds the seconds each stage took.
+    backend: a name of the recogniser registry (`voice.recognizers.BACKENDS`; default
+    DEFAULT_BACKEND); `model_dir` overrides its model folder (`whisper` needs one: a local
+    faster-whisper model). `vad=None` skips the VAD (the audio is then taken to be speech).
     `profile`: a voice profile folder (brave voice-enroll) whose words join the vocabulary,
-    routed beside the back-end's (enrolled.EnrolledRouter).
+    routed beside the back-end's (recognizers.enrolled.EnrolledRouter). `last_timing` holds the
+    seconds each stage took.
     """
 
     def __init__(self, backend: str = DEFAULT_BACKEND, vocabulary: Vocabulary = DEFAULT,
                  vad: SileroVAD | None | bool = True, model_dir=None, profile=None):
         self.backend = make_backend(backend, vocabulary.words, model_dir)
         if profile is not None:
-            from brave_sim.voice.enrolled import EnrolledRouter
             from brave_sim.voice.profile import load_profile
+            from brave_sim.voice.recognizers.enrolled import EnrolledRouter
             enrolled = load_profile(profile)
             vocabulary = vocabulary.extended(enrolled.meanings)
             self.backend = EnrolledRouter(self.backend, enrolled.matcher())

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +52,12 @@ def fit_to_length(samples: np.ndarray, n: int = UTTERANCE_SAMPLES, shift: int = 
 
 
 class SpeechEmbedding:
-    """int16 clips of one length -> (n, windows, 96) embeddings, on `threads` CPU threads."""
+    """int16 clips of one length -> (n, windows, 96) embeddings, on `threads` CPU threads.
+
+    `embed_utterance` remembers its last utterance: everything that reads the same utterance's
+    embedding through one instance (the default back-end's head, the enrolled words) computes it
+    once. The windows it returns are read-only.
+    """
 
     def __init__(self, model_dir: str | os.PathLike | None = None, threads: int = 1):
         model_dir = Path(model_dir) if model_dir else openwakeword_models_dir()
@@ -62,6 +68,7 @@ class SpeechEmbedding:
         self.model_dir = model_dir
         self._mel = cpu_session(model_dir / MEL_FILE, threads)
         self._emb = cpu_session(model_dir / EMBEDDING_FILE, threads)
+        self._last: tuple[int, np.ndarray, np.ndarray] | None = None
 
     def melspectrogram(self, clips: np.ndarray) -> np.ndarray:
         """(n, samples) int16 -> (n, frames, 32), openwakeword's transform x/10 + 2 applied."""
@@ -82,6 +89,24 @@ class SpeechEmbedding:
         outs = [self._emb.run(None, {"input_1": flat[i:i + batch]})[0] for i in range(0, len(flat), batch)]
         return np.concatenate(outs).reshape(n, w, EMBEDDING_DIM).astype(np.float32)
 
-    def embed_utterance(self, samples: np.ndarray) -> np.ndarray:
-        """One VAD-trimmed utterance, centred in UTTERANCE_S -> (windows, 96)."""
-        return self.embed(fit_to_length(samples)[None])[0]
+    def embed_utterance(self, samples: np.ndarray, n: int = UTTERANCE_SAMPLES) -> np.ndarray:
+        """One VAD-trimmed utterance, centred in n samples -> (windows, 96); the same utterance
+        asked for again (equal samples, same n) is answered from memory."""
+        x = np.asarray(samples)
+        last = self._last
+        if last is not None and last[0] == n and np.array_equal(last[1], x):
+            return last[2]
+        windows = self.embed(fit_to_length(x, n)[None])[0]
+        windows.setflags(write=False)
+        self._last = (n, x.copy(), windows)
+        return windows
+
+
+def shared_embedding(model_dir: str | os.PathLike | None = None) -> SpeechEmbedding:
+    """The process's one SpeechEmbedding (one thread) for `model_dir` (None: the openwakeword wheel's)."""
+    return _shared(str(Path(model_dir).resolve()) if model_dir else "")
+
+
+@lru_cache(maxsize=None)
+def _shared(model_dir: str) -> SpeechEmbedding:
+    return SpeechEmbedding(model_dir or None)

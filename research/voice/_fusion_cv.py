@@ -151,7 +151,7 @@ def main(argv=None) -> int:
 
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.vad import SileroVAD
 
     p = argparse.ArgumentParser(description="train the five fold nets (cached)")
@@ -160,7 +160,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     data, cache = shared_data_dir() / "speech", default_cache_dir() / "fusion"
     t0 = time.perf_counter()
-    rows = heldout_utterances(data, MODELS_DIR / "kws_split.json", SileroVAD())
+    rows = heldout_utterances(data, KWS_SPLIT, SileroVAD())
     folds = speaker_folds([s for s in rows["speaker"] if s])
     print(f"{len(rows['folder'])} clips in {time.perf_counter() - t0:.0f} s", flush=True)
     fold_nets(data, rows, folds, cache, epochs=a.epochs, threads=a.threads)

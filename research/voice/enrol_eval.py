@@ -80,7 +80,7 @@ def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool
         vad, emb = SileroVAD(), SpeechEmbedding()
         base = None
         if with_default:
-            from brave_sim.voice.backends import make_backend
+            from brave_sim.voice.recognizers import make_backend
             from brave_sim.voice.recognizer import DEFAULT_BACKEND
             from brave_sim.voice.vocabulary import DEFAULT
             base = make_backend(DEFAULT_BACKEND, DEFAULT.words)
@@ -173,7 +173,7 @@ def is_cohort_speaker(s: str) -> bool:
 def cohort_from(ev: dict, per_word: int = COHORT_PER_WORD, seed: int = 9) -> tuple[np.ndarray, np.ndarray]:
     """(pooled unit vectors, words) of up to per_word VAD-passed clips a tuning word from the
     cohort speakers: the background of other speech the z-norm measures each word against."""
-    from brave_sim.voice.enrolled import pooled
+    from brave_sim.voice.recognizers.enrolled import pooled
 
     rng = np.random.default_rng(seed)
     rows = []
@@ -196,7 +196,8 @@ def head_space(ev: dict) -> dict:
     flattened windows; one "window", so enrolled.pooled standardises and norms the units as it does
     the embedding. The head was fitted on all five tuning words (yes/no/up/down as commands, bed as
     `_unknown_`) and on cat/left/right/stop/go, so tuning and most measured words are in-sample for it."""
-    from brave_sim.voice.embed import EMBED_SC_DEV_DIR, EmbedHead
+    from brave_sim.voice.recognizers.embed_head import EmbedHead
+    from research.voice.backends import EMBED_SC_DEV_DIR
 
     head = EmbedHead(EMBED_SC_DEV_DIR)
     m = head.members[0]
@@ -212,7 +213,7 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = T
     (cohort_from); its enrolment and trial clips are then only of the other tuning speakers, and
     a draw's left-out word is left out of the cohort too, as the measured new words are at run time.
     score "cosine-split": the plain rule on those same speakers (the fair comparison)."""
-    from brave_sim.voice.enrolled import METHOD_FILE, EnrolledWords
+    from brave_sim.voice.recognizers.enrolled import METHOD_FILE, EnrolledWords
 
     ev, noise = tune_evidence()
     if SPACE == "embed-sc-dev":
@@ -305,7 +306,7 @@ METHOD_PATH: Path | None = None
 
 
 def _enrolled(words, windows, labels):
-    from brave_sim.voice.enrolled import EnrolledWords, method_settings
+    from brave_sim.voice.recognizers.enrolled import EnrolledWords, method_settings
     return EnrolledWords(words, windows, labels, method_settings(METHOD_PATH) if METHOD_PATH else None)
 
 
@@ -349,7 +350,7 @@ def measure_alone(ev, noise, k: int, draws: int, rng, test_cap: int = 200, stric
 def measure_combined(ev, noise, k: int, draws: int, rng, test_cap: int = 300) -> dict:
     """The shipped path: happy enrolled (meaning `open`, any meaning does) beside the default
     back-end, routed by enrolled.route; built-in words, cat and the rare words, noise."""
-    from brave_sim.voice.enrolled import route
+    from brave_sim.voice.recognizers.enrolled import route
 
     def routed(m, e, idx):
         got_e, _, p_e = decisions(m, e, idx)
@@ -402,7 +403,7 @@ def measure(draws: int = 10, out_dir: Path = OUT) -> dict:
     rng = np.random.default_rng(2026)
     command = "python -m research.voice.enrol_eval --measure" + (
         f" --method {METHOD_PATH} --out {out_dir}" if METHOD_PATH else "")
-    out = {"command": command, "draws": draws, "method_file": str(METHOD_PATH or "brave_sim/voice/enrol_method.json"),
+    out = {"command": command, "draws": draws, "method_file": str(METHOD_PATH or "brave_sim/voice/recognizers/enrol_method.json"),
            "data": "speech_train (no test-set speaker); noise: validation noise pool of ../shared/data/speech",
            "clips": {w: int((ev["label"] == w).sum()) for w in sorted(set(ev["label"]))},
            "noise_segments": int(len(noise["label"])), "alone": {}, "combined": {}}
@@ -443,12 +444,12 @@ def espeak_smoke(n_a: int = 5, n_b: int = 3) -> dict:
     """Enrol the mode and pose words from espeak-ng voices A (train variants), test on voices B
     (test variants): a smoke test of the whole path, not a measure of real speech."""
     from brave_sim.voice._audio import espeak
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.dataset import load_split
-    from brave_sim.voice.enrolled import EnrolledWords
+    from brave_sim.voice.recognizers.enrolled import EnrolledWords
     from research.voice.train_kws import voice_name
 
-    split = load_split(MODELS_DIR / "kws_split.json")
+    split = load_split(KWS_SPLIT)
     words = ("base", "arm", "elbow", "fingers", "hand", "open", "grip", "pinch", "point", "rest")
     accents = split["espeak_accents"]
     rng = np.random.default_rng(5)

@@ -19,11 +19,11 @@ def render_train_voices(per_word: int = 8, other_words: int = 42, seed: int = 7)
     """{"audio", "folder" (word or _unknown_), "voice" (variant), "source"} of train-variant renders:
     `per_word` of every vocabulary word and one of each of the first `other_words` non-command words."""
     from brave_sim.voice._audio import espeak
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.dataset import load_split
     from research.voice.train_kws import ESPEAK_OTHER_WORDS, voice_name
 
-    split = load_split(MODELS_DIR / "kws_split.json")
+    split = load_split(KWS_SPLIT)
     variants, accents = split["espeak_variants"]["train"], split["espeak_accents"]
     rng = np.random.default_rng(seed)
     out = {"audio": [], "folder": [], "voice": [], "source": []}

@@ -41,9 +41,9 @@ def top_word_rule(proba: np.ndarray, passed, classes: list[str]):
 
 def build_tables(rows, evidence, kws_oof, emb_oof, classes):
     """Per variant: candidate features (stacked, n_words rows per scored clip) and the clip index."""
-    from brave_sim.voice.fusion import candidate_features
-    from brave_sim.voice.fusion_embed import candidate_features as embed_kws_features
-    from brave_sim.voice.fusion_embed import network_candidate_features
+    from research.voice.fusion import candidate_features
+    from brave_sim.voice.recognizers.fusion_embed import candidate_features as embed_kws_features
+    from brave_sim.voice.recognizers.fusion_embed import network_candidate_features
 
     sources = {"embed": [], "embed+sphinx": [], "embed+kws": [], "embed+kws+sphinx": [], "kws+sphinx": []}
     clip, words = [], None
@@ -114,8 +114,8 @@ def export_fold_nets(nets, path) -> None:
 def export(out, nets, X, y, n_w, C, C_verify, threshold, report, classes) -> None:
     import hashlib
 
-    from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE
-    from brave_sim.voice.fusion_embed import FEATURE_NAMES, META_FILE, NETS_FILE
+    from brave_sim.voice.recognizers.embed_head import EMBED_DIR, WEIGHTS_FILE
+    from brave_sim.voice.recognizers.fusion_embed import FEATURE_NAMES, META_FILE, NETS_FILE
     from research.voice.train_fusion import fit_classifier
 
     model = fit_classifier(X, y, n_w, C, C_verify)
@@ -138,7 +138,7 @@ def export(out, nets, X, y, n_w, C, C_verify, threshold, report, classes) -> Non
 def main(argv=None) -> int:
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.vad import SileroVAD
     from research.voice._embed_cv import embed_out_of_fold
     from research.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
@@ -156,7 +156,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(a.threads)
     data, cache = shared_data_dir() / "speech", default_cache_dir() / "fusion"
     t0 = time.perf_counter()
-    rows = heldout_utterances(data, MODELS_DIR / "kws_split.json", SileroVAD())
+    rows = heldout_utterances(data, KWS_SPLIT, SileroVAD())
     folds = speaker_folds([s for s in rows["speaker"] if s])
     print(f"{len(rows['folder'])} clips ({time.perf_counter() - t0:.0f} s)", flush=True)
     emb = embed_out_of_fold(data, rows, folds, cache, a.threads)
@@ -189,7 +189,7 @@ def main(argv=None) -> int:
         print(name, json.dumps(report[f"fused[{name}]"]), flush=True)
     print(json.dumps(report, indent=1))
     if a.export:
-        from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR
+        from brave_sim.voice.recognizers.fusion_embed import FUSION_EMBED_DIR
         out = a.out or FUSION_EMBED_DIR
         report["threshold"] = threshold
         report["target_fa"] = a.target_fa

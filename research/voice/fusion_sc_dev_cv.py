@@ -55,7 +55,7 @@ def log_mels(audio: list[np.ndarray]) -> np.ndarray:
 def kws_net_probabilities(audio: list[np.ndarray], cache: Path, key: str) -> np.ndarray:
     """(n, n_nets, classes) each shipped kws fold net's softmax of each utterance (cached)."""
     from brave_sim.voice._onnx import cpu_session
-    from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
+    from brave_sim.voice.recognizers.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
 
     path = cache / f"kws_nets_{key}_{len(audio)}_v1.npz"
     if path.exists():
@@ -159,7 +159,7 @@ def build_pool(a, log):
 
 
 def tables(rows, classes):
-    from brave_sim.voice.fusion_embed import candidate_features
+    from brave_sim.voice.recognizers.fusion_embed import candidate_features
 
     X, clip, words = [], [], None
     for n, r in enumerate(rows):
@@ -355,9 +355,10 @@ def reference_decisions(model, X, clip, words, rows, data: Path, per_kind: int =
 
 def export(out: Path | None, model, report: dict, variant: str, classes, C, C_verify, refs) -> Path:
     from brave_sim.hashing import file_sha256
-    from brave_sim.voice.embed import EMBED_SC_DEV_DIR, WEIGHTS_FILE
-    from brave_sim.voice.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
-    from brave_sim.voice.fusion_sc_dev import FUSION_SC_DEV_DIR, META_FILE, NETS_PATH
+    from brave_sim.voice.recognizers.embed_head import WEIGHTS_FILE
+    from research.voice.backends import EMBED_SC_DEV_DIR
+    from brave_sim.voice.recognizers.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
+    from research.voice.fusion_sc_dev import FUSION_SC_DEV_DIR, META_FILE, NETS_PATH
 
     out = out or FUSION_SC_DEV_DIR
     out.mkdir(parents=True, exist_ok=True)

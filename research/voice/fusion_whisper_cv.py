@@ -41,7 +41,7 @@ def _utt_key(speech: np.ndarray) -> str:
 def whisper_evidence(rows: dict, n_frames: int, top_k: int | None, max_tokens: int = 6,
                      cache: Path = WHISPER_CACHE, threads: int = 1) -> list:
     """WhisperEvidence of every VAD-passed utterance (None where the VAD stopped it), cached."""
-    from brave_sim.voice.whisper_scores import WhisperEvidence, WhisperScorer
+    from brave_sim.voice.recognizers.whisper_scores import WhisperEvidence, WhisperScorer
 
     words = tuple(DEFAULT.words)
     tag = f"n{n_frames}_k{top_k}_t{max_tokens}_v1"
@@ -81,7 +81,7 @@ def whisper_evidence(rows: dict, n_frames: int, top_k: int | None, max_tokens: i
 def restrict_top_k(ev, k: int):
     """The same evidence as if only the top-k words by first-token log-probability had been
     scored exactly (what WhisperScorer(top_k=k) computes), from a run that scored more words."""
-    from brave_sim.voice.whisper_scores import WhisperEvidence
+    from brave_sim.voice.recognizers.whisper_scores import WhisperEvidence
 
     if ev is None:
         return None
@@ -107,14 +107,14 @@ def pool(threads: int = 1):
     """fusion-embed's out-of-fold pool: rows, embed and kws out-of-fold probabilities, sphinx evidence."""
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.vad import SileroVAD
     from research.voice._embed_cv import embed_out_of_fold
     from research.voice._fusion_cv import fold_nets, heldout_utterances, speaker_folds
     from research.voice.train_fusion import sphinx_evidence
 
     data, cache = shared_data_dir() / "speech", default_cache_dir() / "fusion"
-    rows = heldout_utterances(data, MODELS_DIR / "kws_split.json", SileroVAD())
+    rows = heldout_utterances(data, KWS_SPLIT, SileroVAD())
     folds = speaker_folds([s for s in rows["speaker"] if s])
     emb = embed_out_of_fold(data, rows, folds, cache, threads)
     nets, kws, _ = fold_nets(data, rows, folds, cache, threads=threads, only_cached=True)
@@ -126,7 +126,7 @@ def pool(threads: int = 1):
 def whisper_tables(rows, sphinx, kws, emb, wev, classes):
     """Candidate tables: fusion-embed's (embed+kws), whisper alone, embed+kws+whisper, embed+whisper;
     the clip index of each row and the candidate words."""
-    from brave_sim.voice.fusion_whisper import whisper_candidate_features
+    from brave_sim.voice.recognizers.fusion_whisper import whisper_candidate_features
     from research.voice.fusion_embed_cv import build_tables
 
     base, clip, words = build_tables(rows, sphinx, kws, emb, classes)
@@ -192,7 +192,7 @@ def main(argv=None) -> int:
                 export_inputs = (n, X, y, len(words), pick_threshold(bw, bp, folders, a.target_fa))
     print(json.dumps(report, indent=1))
     if a.export:
-        from brave_sim.voice.fusion_whisper import FUSION_WHISPER_DIR
+        from brave_sim.voice.recognizers.fusion_whisper import FUSION_WHISPER_DIR
         n, X, y, n_w, threshold = export_inputs
         export(a.out or FUSION_WHISPER_DIR, X, y, n_w, a.C, a.C_verify, threshold, report,
                {"n_frames": n, "top_k": top_k, "max_tokens": 6}, CLASSES, a.target_fa)
@@ -202,8 +202,8 @@ def main(argv=None) -> int:
 
 
 def export(out: Path, X, y, n_w, C, C_verify, threshold, report, whisper_settings, classes, target_fa) -> None:
-    from brave_sim.voice.fusion_embed import FEATURE_NAMES
-    from brave_sim.voice.fusion_whisper import META_FILE, WHISPER_FEATURE_NAMES, input_hashes
+    from brave_sim.voice.recognizers.fusion_embed import FEATURE_NAMES
+    from brave_sim.voice.recognizers.fusion_whisper import META_FILE, WHISPER_FEATURE_NAMES, input_hashes
     from research.voice.train_fusion import fit_classifier
 
     model = fit_classifier(X, y, n_w, C, C_verify)

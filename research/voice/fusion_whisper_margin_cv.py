@@ -48,8 +48,8 @@ DEFAULT_VARIANTS = [v for v in VARIANTS if len(VARIANTS[v]) == 2]
 def speech_table(rows, kws, emb, wev, classes):
     """(X with every feature of fusion_whisper (base + extra), clip index, words) of the speech
     pool: the VAD-passed clips, n_words rows each."""
-    from brave_sim.voice.fusion_embed import candidate_features
-    from brave_sim.voice.fusion_whisper import all_candidate_features
+    from brave_sim.voice.recognizers.fusion_embed import candidate_features
+    from brave_sim.voice.recognizers.fusion_whisper import all_candidate_features
 
     X, clip, words = [], [], None
     for i, ev in enumerate(wev):
@@ -63,8 +63,8 @@ def speech_table(rows, kws, emb, wev, classes):
 
 def noise_table(ev: dict, classes, offset: int):
     """The noise pool's rows, as speech_table's, clip indices starting at `offset`."""
-    from brave_sim.voice.fusion_embed import candidate_features
-    from brave_sim.voice.fusion_whisper import all_candidate_features
+    from brave_sim.voice.recognizers.fusion_embed import candidate_features
+    from brave_sim.voice.recognizers.fusion_whisper import all_candidate_features
 
     X, clip = [], []
     for i, w in enumerate(ev["whisper"]):
@@ -171,8 +171,8 @@ def build(threads: int = 1, espeak: bool = False):
 
 
 def columns(extra) -> tuple[list[int], tuple[str, ...]]:
-    from brave_sim.voice.fusion_embed import FEATURE_NAMES
-    from brave_sim.voice.fusion_whisper import ALL_WHISPER_FEATURE_NAMES, WHISPER_FEATURE_NAMES
+    from brave_sim.voice.recognizers.fusion_embed import FEATURE_NAMES
+    from brave_sim.voice.recognizers.fusion_whisper import ALL_WHISPER_FEATURE_NAMES, WHISPER_FEATURE_NAMES
 
     names = tuple(FEATURE_NAMES) + WHISPER_FEATURE_NAMES + tuple(extra)
     known = tuple(FEATURE_NAMES) + ALL_WHISPER_FEATURE_NAMES
@@ -235,7 +235,7 @@ def main(argv=None) -> int:
               flush=True)
     print(json.dumps(report, indent=1))
     if a.export:
-        from brave_sim.voice.fusion_whisper import FUSION_WHISPER_DIR
+        from brave_sim.voice.recognizers.fusion_whisper import FUSION_WHISPER_DIR
         r = results[a.export]
         th = report[a.export]["0.01"]["threshold"]
         export(a.out or FUSION_WHISPER_DIR, r, len(b["words"]), a.C, a.C_verify, th, report, a.export)
@@ -246,7 +246,7 @@ def main(argv=None) -> int:
 
 def export(out: Path, r: dict, n_w: int, C, C_verify, threshold, report, variant: str) -> None:
     """Refit the variant's ranker + verifier on every trainable clip; threshold from its CV."""
-    from brave_sim.voice.fusion_whisper import META_FILE, input_hashes
+    from brave_sim.voice.recognizers.fusion_whisper import META_FILE, input_hashes
     from research.voice._fusion_cv import CLASSES
     from research.voice.train_fusion import fit_classifier
 

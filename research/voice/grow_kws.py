@@ -1,6 +1,6 @@
 """Grow the shipped keyword-spotting ensemble with more seeds, then re-tune its threshold.
 
-    python -m research.voice.grow_kws --seeds 3 4 5 6 7 8 --out DIR [--model-dir brave_sim/voice/models]
+    python -m research.voice.grow_kws --seeds 3 4 5 6 7 8 --out DIR [--model-dir research/voice/models]
 
 It writes a candidate folder (`--out`, never the shipped one unless named): measure it with
 `benchmarks/bench_voice_backends.py --backends kws --model-dir DIR` before copying it over.

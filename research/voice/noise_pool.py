@@ -78,12 +78,12 @@ def noise_evidence(segments: dict, n_frames: int = 500, top_k: int | None = 1, c
     embed probabilities, the kws fold nets' probabilities and Whisper's evidence, as
     fusion-whisper computes them at run time."""
     from brave_sim.voice._onnx import cpu_session
-    from brave_sim.voice.embed import EMBED_DIR, EmbedSpotter
+    from brave_sim.voice.recognizers.embed_head import EMBED_DIR, EmbedSpotter
     from brave_sim.voice.features import fit_to_clip, log_mel
-    from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
+    from brave_sim.voice.recognizers.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
     from brave_sim.voice.vad import SileroVAD
     from brave_sim.voice.vocabulary import DEFAULT
-    from brave_sim.voice.whisper_scores import WhisperEvidence, WhisperScorer
+    from brave_sim.voice.recognizers.whisper_scores import WhisperEvidence, WhisperScorer
 
     words = tuple(DEFAULT.words)
     h = hashlib.sha1()

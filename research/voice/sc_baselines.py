@@ -22,8 +22,8 @@ from research.voice.sc_features import DEFAULT_CACHE, load_features, trimmed_sha
 
 
 def baseline_figures(data: Path, cache: Path, shards: int = 2) -> dict:
-    from brave_sim.voice.embed import EmbedHead
-    from brave_sim.voice.fusion_embed import EmbedKwsFusion, candidate_features
+    from brave_sim.voice.recognizers.embed_head import EmbedHead
+    from brave_sim.voice.recognizers.fusion_embed import EmbedKwsFusion, candidate_features
 
     x, clips, passed = load_features(data, cache, 1, shards)
     audio = [None] * len(clips)

@@ -26,15 +26,16 @@ from brave_sim.hashing import file_sha256
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import read_wav
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, load_split, noise_part, tuning_pieces
-from brave_sim.voice.embed import EMBED_DIR, META_FILE, WEIGHTS_FILE
+from brave_sim.voice.recognizers import KWS_SPLIT
+from brave_sim.voice.recognizers.embed_head import EMBED_DIR, META_FILE, WEIGHTS_FILE
 from brave_sim.voice.speech_embedding import UTTERANCE_SAMPLES, SpeechEmbedding, fit_to_length
 from brave_sim.voice.vad import SileroVAD
 from brave_sim.voice.vocabulary import DEFAULT
 from research.voice.grow_kws import tune_threshold_on
-from research.voice.train_kws import ESPEAK_OTHER_WORDS, MODELS_DIR, render_espeak
+from research.voice.train_kws import ESPEAK_OTHER_WORDS, render_espeak
 
 CLASSES = sorted(DEFAULT.words) + [UNKNOWN, SILENCE]
-SPLIT_PATH = MODELS_DIR / "kws_split.json"
+SPLIT_PATH = KWS_SPLIT
 DEFAULT_CACHE = Path("/tmp/brave_embed")
 
 
@@ -133,7 +134,7 @@ def train_embeddings(data: Path, copies: int, n_espeak: int, seed: int, cache: P
 def extra_other_words() -> list[str]:
     """More words that are no command, for espeak-ng to say: pocketsphinx's garbage list
     (common English words) minus every vocabulary word and the words train_kws already uses."""
-    from brave_sim.voice.backends import PocketSphinx
+    from brave_sim.voice.recognizers.sphinx import PocketSphinx
     skip = set(DEFAULT.words) | set(ESPEAK_OTHER_WORDS)
     return sorted(set(PocketSphinx.GARBAGE) - skip)
 
@@ -259,7 +260,7 @@ def val_figures(proba: np.ndarray, folders: list[str], passed: np.ndarray, thres
 
 
 def predict(mean, std, members, kind: str, x: np.ndarray) -> np.ndarray:
-    from brave_sim.voice.embed import head_logits, softmax
+    from brave_sim.voice.recognizers.embed_head import head_logits, softmax
     z = (x.astype(np.float32) - mean) / std
     return np.mean([softmax(head_logits(kind, m, z)) for m in members], axis=0)
 

@@ -4,7 +4,7 @@
     python -m research.voice.train_embed_sc [--copies 3] [--variants base ...] [--export base]
     python -m research.voice.dev_clips --aug 3          # round 9 (embed-sc-dev): the test folder's
     python -m research.voice.train_embed_sc --with-dev 3 --variants wide_long_uw16 \
-        --export wide_long_uw16 --out brave_sim/voice/models/embed_sc_dev   # non-test speakers too
+        --export wide_long_uw16 --out research/voice/models/embed_sc_dev   # non-test speakers too
 
 The head is train_embed's (an MLP over Google's speech embedding, 18 words + `_unknown_` +
 `_silence_`), fitted on the Speech Commands TRAINING speakers of speech_train (sc_clips: 8 real
@@ -290,7 +290,7 @@ DEV_ABOUT = ("; round 9: also the test folder's kws_split.json train speakers (f
 def export(out: Path, mean, std, members, result: dict, clips, with_dev: bool = False) -> None:
     from safetensors.numpy import save_file
 
-    from brave_sim.voice.embed import META_FILE, WEIGHTS_FILE
+    from brave_sim.voice.recognizers.embed_head import META_FILE, WEIGHTS_FILE
     from brave_sim.voice.speech_embedding import UTTERANCE_SAMPLES
 
     out.mkdir(parents=True, exist_ok=True)

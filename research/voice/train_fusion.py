@@ -1,6 +1,6 @@
 """Train the `fusion` back-end on the non-test speakers only, and export it.
 
-    python -m research.voice.train_fusion [--out brave_sim/voice/models/fusion] [--target-fa 0.02] [--only-cached]
+    python -m research.voice.train_fusion [--out research/voice/models/fusion] [--target-fa 0.02] [--only-cached]
 
 1. Five speaker-grouped folds over the 85 train+validation speakers; one keyword-spotting net per
    fold, trained on the other folds (`_fusion_cv.py`, cached): out-of-fold network outputs.
@@ -24,8 +24,8 @@ import numpy as np
 
 from brave_sim.hashing import file_sha256
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
-from brave_sim.voice.fusion import FEATURE_NAMES, FUSION_DIR, FusionModel, LogisticModel, candidate_features
-from brave_sim.voice.sphinx_scores import SphinxEvidence, SphinxScorer
+from research.voice.fusion import FEATURE_NAMES, FUSION_DIR, FusionModel, LogisticModel, candidate_features
+from research.voice.sphinx_scores import SphinxEvidence, SphinxScorer
 from brave_sim.voice.vocabulary import DEFAULT
 
 
@@ -101,7 +101,7 @@ def fit_classifier(X: np.ndarray, y: np.ndarray, n_w: int, C: float = 1.0, C_ver
     ranker = fit_logistic(X, y, C)
     best, p = _best_rows(ranker, X, n_w)
     verifier = fit_logistic(FusionModel.verifier_features(X[best], p[best]), y[best], C_verify)
-    return FusionModel(ranker, verifier, threshold=0.5)
+    return FusionModel(ranker, verifier, threshold=0.5, feature_names=FEATURE_NAMES)
 
 
 def fused_best(model: FusionModel, X: np.ndarray, n_w: int):
@@ -193,7 +193,7 @@ def export_network(nets, out: Path) -> str:
 def main(argv=None) -> int:
     from brave_sim.paths import shared_data_dir
     from brave_sim.voice._audio import default_cache_dir
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.vad import SileroVAD
     from research.voice._fusion_cv import CLASSES, fold_nets, heldout_utterances, speaker_folds
 
@@ -209,7 +209,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     data, cache = shared_data_dir() / "speech", default_cache_dir() / "fusion"
     t0 = time.perf_counter()
-    rows = heldout_utterances(data, MODELS_DIR / "kws_split.json", SileroVAD())
+    rows = heldout_utterances(data, KWS_SPLIT, SileroVAD())
     folds = speaker_folds([s for s in rows["speaker"] if s])
     nets, oof, _ = fold_nets(data, rows, folds, cache, threads=a.threads, only_cached=a.only_cached)
     used = ~np.isnan(oof).any(1)

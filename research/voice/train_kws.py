@@ -1,6 +1,6 @@
 """Train the keyword spotter on the development clips, split by speaker, and export it.
 
-    python -m research.voice.train_kws [--data DIR] [--out brave_sim/voice/models] [--epochs N]
+    python -m research.voice.train_kws [--data DIR] [--out research/voice/models] [--epochs N]
 
 Real Speech Commands clips give the ten words they hold (and, from _unknown_, on and off,
 examples of speech that is not a command); espeak-ng renders every vocabulary word, with many
@@ -22,7 +22,7 @@ import numpy as np
 from brave_sim.hashing import file_sha256
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice._audio import default_cache_dir, espeak, read_wav
-from brave_sim.voice.backends import MODELS_DIR  # the shipped models: brave_sim/voice/models
+from research.voice.backends import RESEARCH_MODELS_DIR as MODELS_DIR  # where the kws model files live
 from brave_sim.voice.dataset import SILENCE, UNKNOWN, list_clips, noise_part, split_speakers
 from brave_sim.voice.features import CLIP_SAMPLES, fit_to_clip, log_mel
 from brave_sim.voice.vad import SileroVAD

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from brave_sim.voice.backends import MODELS_DIR
+from brave_sim.voice.recognizers import KWS_SPLIT
 from brave_sim.voice.dataset import speaker_of
 
 
@@ -15,7 +15,7 @@ def speech_dir(data_dir):
 
 @pytest.fixture(scope="session")
 def heldout_speakers():
-    return set(json.loads((MODELS_DIR / "kws_split.json").read_text())["speakers"]["test"])
+    return set(json.loads(KWS_SPLIT.read_text())["speakers"]["test"])
 
 
 @pytest.fixture(scope="session")
@@ -30,6 +30,7 @@ def heldout_clips(speech_dir, heldout_speakers):
 
 
 @pytest.fixture(scope="session")
-def kws_recognizer():
+def default_recognizer():
+    """The shipped default back-end behind the VAD (one per test session: it loads three networks)."""
     from brave_sim.voice import CommandRecognizer
-    return CommandRecognizer("kws")
+    return CommandRecognizer()

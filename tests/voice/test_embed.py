@@ -1,4 +1,4 @@
-"""The `embed` back-end: Google's speech embedding (openwakeword's ONNX files) + the trained head."""
+"""Google's speech embedding (openwakeword's ONNX files) and the trained head fusion-embed reads."""
 import json
 import shutil
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from brave_sim.errors import BraveError
-from brave_sim.voice import CommandRecognizer, read_wav
-from brave_sim.voice.embed import EMBED_DIR, META_FILE, WEIGHTS_FILE, EmbedHead
+from brave_sim.voice import read_wav
+from brave_sim.voice.recognizers.embed_head import EMBED_DIR, META_FILE, WEIGHTS_FILE, EmbedHead
 from brave_sim.voice.speech_embedding import (UTTERANCE_SAMPLES, SpeechEmbedding, fit_to_length,
                                               n_embeddings, openwakeword_models_dir)
 
@@ -15,11 +15,6 @@ from brave_sim.voice.speech_embedding import (UTTERANCE_SAMPLES, SpeechEmbedding
 @pytest.fixture(scope="module")
 def embedding():
     return SpeechEmbedding()
-
-
-@pytest.fixture(scope="module")
-def embed_recognizer():
-    return CommandRecognizer("embed")
 
 
 def test_embedding_shapes_and_determinism(embedding, heldout_clips):
@@ -58,7 +53,7 @@ def test_missing_model_file_is_one_sentence(tmp_path):
     msg = str(err.value)
     assert "embedding_model.onnx" in msg and "openwakeword" in msg and "\n" not in msg
     with pytest.raises(BraveError, match="no embed head"):
-        CommandRecognizer("embed", model_dir=tmp_path)
+        EmbedHead(tmp_path)
 
 
 def test_missing_package_is_one_sentence(monkeypatch):
@@ -84,28 +79,3 @@ def test_shipped_head_loads_without_pickle_and_checks_its_hash(tmp_path):
     save_file(state, str(tmp_path / WEIGHTS_FILE))
     with pytest.raises(BraveError, match="hash"):
         EmbedHead(tmp_path)
-
-
-def test_recognises_stop_and_left_of_unheard_speakers(embed_recognizer, heldout_clips):
-    right = []
-    for word in ("stop", "left"):
-        for path in heldout_clips(word, 6):
-            command = embed_recognizer.recognize(read_wav(path))
-            right.append(command is not None and command.word == word)
-            if command is not None:
-                assert 0.0 <= command.confidence <= 1.0 and command.latency_s > 0
-    assert len(right) == 12 and sum(right) >= 9   # the same 75 % bar as the kws test
-
-
-def test_rejects_noise_and_most_other_speech(embed_recognizer, heldout_clips):
-    noise = heldout_clips("_silence_", 8)
-    assert all(embed_recognizer.recognize(read_wav(p)) is None for p in noise)
-    others = heldout_clips("_unknown_", 6) + heldout_clips("on", 3) + heldout_clips("off", 3)
-    assert sum(embed_recognizer.recognize(read_wav(p)) is not None for p in others) <= 3
-
-
-def test_voice_eval_leaves_out_the_speakers_it_was_tuned_on(embed_recognizer):
-    from brave_sim.voice.dataset import load_split
-    from brave_sim.voice.evaluate import seen_speakers
-    split = load_split(embed_recognizer.backend.split_path)["speakers"]
-    assert seen_speakers(embed_recognizer) == set(split["train"]) | set(split["val"])

@@ -10,7 +10,7 @@ import pytest
 from brave_sim.cli import main
 from brave_sim.errors import BraveError
 from brave_sim.voice._audio import read_wav, write_wav
-from brave_sim.voice.enrolled import route
+from brave_sim.voice.recognizers.enrolled import route
 from brave_sim.voice.profile import load_profile
 
 pytestmark = pytest.mark.skipif(shutil.which("espeak-ng") is None, reason="needs espeak-ng")
@@ -191,3 +191,21 @@ def test_routing_rule():
     assert route("elbow", 0.6, "stop", 0.95)[:2] == ("stop", 0.95)
     assert route("elbow", 0.97, "stop", 0.95)[0] == "elbow"
     assert route(None, 0.2, None, 0.3)[0] is None
+
+
+def test_one_utterance_is_embedded_once_with_a_profile(clips, profile, monkeypatch):
+    """The enrolled words and the default back-end read the same utterance's embedding: it is
+    computed once, and the decision is the one two separate embeddings gave."""
+    from brave_sim.voice.recognizer import CommandRecognizer
+    from brave_sim.voice.speech_embedding import SpeechEmbedding
+
+    _, _, held_out = clips
+    recognizer = CommandRecognizer(profile=profile)
+    calls = []
+    real = SpeechEmbedding.embed
+    monkeypatch.setattr(SpeechEmbedding, "embed", lambda self, x, *a, **k: calls.append(len(x)) or real(self, x, *a, **k))
+    for word in WORDS:
+        calls.clear()
+        command = recognizer.recognize(held_out[word])
+        assert command is not None and command.word == word
+        assert calls == [1], calls

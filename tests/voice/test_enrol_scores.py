@@ -2,7 +2,7 @@
 leave-one-out agreement, on unit vectors made here; the shipped settings keep the plain cosine."""
 import numpy as np
 
-from brave_sim.voice.enrolled import EnrolledWords, cohort_norm, leave_one_out, method_settings
+from brave_sim.voice.recognizers.enrolled import EnrolledWords, cohort_norm, leave_one_out, method_settings
 
 
 def _unit(v):

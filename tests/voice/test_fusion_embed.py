@@ -9,7 +9,7 @@ import pytest
 from brave_sim.errors import BraveError
 from brave_sim.voice import CommandRecognizer, read_wav
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
-from brave_sim.voice.fusion_embed import (FEATURE_NAMES, FUSION_EMBED_DIR, META_FILE, NETS_FILE, EmbedKwsFusion,
+from brave_sim.voice.recognizers.fusion_embed import (FEATURE_NAMES, FUSION_EMBED_DIR, META_FILE, NETS_FILE, EmbedKwsFusion,
                                           candidate_features, network_candidate_features)
 
 CLASSES = ["go", "no", "yes", UNKNOWN, SILENCE]

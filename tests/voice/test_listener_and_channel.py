@@ -25,8 +25,8 @@ class _GatedRecognizer:
         return command
 
 
-def test_listener_poll_never_waits_for_recognition(kws_recognizer, heldout_clips):
-    gated = _GatedRecognizer(kws_recognizer)
+def test_listener_poll_never_waits_for_recognition(default_recognizer, heldout_clips):
+    gated = _GatedRecognizer(default_recognizer)
     listener = VoiceListener(gated, WallClock()).start()
     clip = read_wav(heldout_clips("right", 1)[0])
     assert listener.submit(Utterance(clip, 0.0, "right"))
@@ -54,8 +54,8 @@ def _headless_run(recognizer, seed, **kw):
     return early, got, channel.log
 
 
-def test_headless_channel_stamps_commands_after_the_speech(kws_recognizer):
-    early, got, log = _headless_run(kws_recognizer, 0)
+def test_headless_channel_stamps_commands_after_the_speech(default_recognizer):
+    early, got, log = _headless_run(default_recognizer, 0)
     assert early == []
     recognised = [e for e in log if e["recognised"]]
     assert [c.word for c in got] == [e["recognised"] for e in recognised]
@@ -64,24 +64,24 @@ def test_headless_channel_stamps_commands_after_the_speech(kws_recognizer):
     assert all(e["source"].startswith("speech-commands:") for e in log)
 
 
-def test_headless_channel_is_deterministic_for_a_seed(kws_recognizer):
-    a = _headless_run(kws_recognizer, 0, fixed_latency_s=0.1)[1]
-    b = _headless_run(kws_recognizer, 0, fixed_latency_s=0.1)[1]
+def test_headless_channel_is_deterministic_for_a_seed(default_recognizer):
+    a = _headless_run(default_recognizer, 0, fixed_latency_s=0.1)[1]
+    b = _headless_run(default_recognizer, 0, fixed_latency_s=0.1)[1]
     assert a and a == b                    # same seed: same commands at the same times
-    sources = [_headless_run(kws_recognizer, s)[2][0]["source"] for s in (0, 1, 2)]
+    sources = [_headless_run(default_recognizer, s)[2][0]["source"] for s in (0, 1, 2)]
     assert len(set(sources)) > 1           # another seed picks other clips
 
 
-def test_channel_synthesises_words_without_recordings(kws_recognizer):
-    channel = SpeechVoiceChannel(kws_recognizer, SimClock(), seed=3)
+def test_channel_synthesises_words_without_recordings(default_recognizer):
+    channel = SpeechVoiceChannel(default_recognizer, SimClock(), seed=3)
     channel.say("elbow", 0.0)
     channel.poll(5.0)
     assert channel.log[0]["source"].startswith("espeak:")
 
 
-def test_live_channel_recognises_in_its_thread(kws_recognizer, heldout_clips):
+def test_live_channel_recognises_in_its_thread(default_recognizer, heldout_clips):
     clock = WallClock()
-    channel = SpeechVoiceChannel(kws_recognizer, clock, seed=0)
+    channel = SpeechVoiceChannel(default_recognizer, clock, seed=0)
     channel.submit(read_wav(heldout_clips("left", 1)[0]), clock.now(), label="left")
     channel._listener.stop(timeout=60)     # wait for the thread to finish its work
     assert channel._listener.log and channel._listener.log[0][0] == "left"

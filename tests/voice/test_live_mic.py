@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from brave_sim.errors import BraveError
-from brave_sim.voice.soundserver import SoundServer
+from tests.helpers.soundserver import SoundServer
 
 ROOT = Path(__file__).resolve().parents[2]
 WORDS = ("yes", "stop", "no")

@@ -54,8 +54,8 @@ def test_speaker_split_keeps_each_speaker_on_one_side(speech_dir):
 def test_shipped_split_has_no_test_speaker_in_training():
     import json
 
-    from brave_sim.voice.backends import MODELS_DIR
-    split = json.loads((MODELS_DIR / "kws_split.json").read_text())
+    from brave_sim.voice.recognizers import KWS_SPLIT
+    split = json.loads((KWS_SPLIT).read_text())
     s = split["speakers"]
     assert s["test"] and not set(s["test"]) & (set(s["train"]) | set(s["val"]))
     v = split["espeak_variants"]

@@ -53,7 +53,7 @@ def test_listen_script_prints_commands(capsys):
 
 def test_voice_eval_counts_only_test_noise_for_a_backend_with_a_split(tmp_path, speech_dir, heldout_clips):
     """Train noise was learned from and validation noise set thresholds: only test noise counts,
-    and how many files were left out is reported; --all-noise counts every file (before round 7)."""
+    and how many files were left out is reported; --all-noise counts every file."""
     from brave_sim.voice.dataset import noise_part
 
     root = tmp_path / "speech"
@@ -68,11 +68,11 @@ def test_voice_eval_counts_only_test_noise_for_a_backend_with_a_split(tmp_path, 
         for p in files:
             shutil.copy(p, root / "_silence_" / p.name)
     out, out_all = tmp_path / "out", tmp_path / "out_all"
-    assert main(["voice-eval", str(root), "--backend", "kws", "--out", str(out)]) == 0
+    assert main(["voice-eval", str(root), "--backend", "pocketsphinx", "--out", str(out)]) == 0
     r = json.loads((out / "voice_eval.json").read_text())
     assert r["n_clips"]["silence_segments"] == 2 and r["excluded_noise_files"] == 3
     assert r["noise_files"] == "test part only"
-    assert main(["voice-eval", str(root), "--backend", "kws", "--all-noise", "--out", str(out_all)]) == 0
+    assert main(["voice-eval", str(root), "--backend", "pocketsphinx", "--all-noise", "--out", str(out_all)]) == 0
     r = json.loads((out_all / "voice_eval.json").read_text())
     assert r["n_clips"]["silence_segments"] == 5 and r["excluded_noise_files"] == 0 and r["noise_files"] == "all"
 

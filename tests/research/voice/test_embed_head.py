@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from brave_sim.voice.embed import head_logits
+from brave_sim.voice.recognizers.embed_head import head_logits
 
 
 @pytest.mark.parametrize("kind", ["mlp", "conv"])

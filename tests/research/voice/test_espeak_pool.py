@@ -1,14 +1,14 @@
 """The espeak train-voice pool: train variants only, every voice on one side of the folds."""
 import numpy as np
 
-from brave_sim.voice.backends import MODELS_DIR
+from brave_sim.voice.recognizers import KWS_SPLIT
 from brave_sim.voice.dataset import load_split
 from brave_sim.voice.vocabulary import DEFAULT
 from research.voice.espeak_pool import render_train_voices, voice_folds
 
 
 def test_renders_use_train_variants_only_and_label_other_words_unknown():
-    split = load_split(MODELS_DIR / "kws_split.json")["espeak_variants"]
+    split = load_split(KWS_SPLIT)["espeak_variants"]
     pool = render_train_voices(per_word=1, other_words=2)
     assert len(pool["audio"]) == len(DEFAULT.words) + 2
     assert set(pool["voice"]) <= set(split["train"]) and not set(pool["voice"]) & set(split["test"])

@@ -3,14 +3,14 @@ import json
 
 import numpy as np
 
-from brave_sim.voice.backends import MODELS_DIR
+from research.voice.backends import RESEARCH_MODELS_DIR as MODELS_DIR
 from research.voice.grow_kws import tune_threshold_on
 
 
 def test_shipped_onnx_is_the_mean_of_the_nets_in_safetensors():
     import torch
 
-    from brave_sim.voice import KeywordSpotter
+    from research.voice.kws import KeywordSpotter
     from brave_sim.voice.features import N_FRAMES, N_MELS
     from research.voice._kws_net import KeywordEnsemble
     from research.voice.grow_kws import load_ensemble

@@ -79,7 +79,7 @@ def test_figures_count_right_words_and_false_accepts_per_word():
 def test_out_of_fold_run_and_export_on_separable_embeddings(tmp_path, monkeypatch):
     """Each class its own direction in embedding space: the run picks a threshold, the heads score
     their held-out speakers, the export loads in EmbedHead with its hashes and split file."""
-    from brave_sim.voice.embed import EmbedHead
+    from brave_sim.voice.recognizers.embed_head import EmbedHead
     from research.voice import train_embed_sc as rec
 
     monkeypatch.setitem(rec.VARIANTS, "tiny", (32, 80, 0.0, 1e-2, 2.0))

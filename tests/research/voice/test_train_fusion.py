@@ -2,7 +2,7 @@
 import numpy as np
 
 from brave_sim.voice.dataset import SILENCE
-from brave_sim.voice.fusion import FEATURE_NAMES
+from research.voice.fusion import FEATURE_NAMES
 from research.voice.train_fusion import decisions, figures, fit_classifier, fused_best, pick_threshold
 
 

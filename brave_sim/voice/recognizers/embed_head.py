@@ -1,10 +1,11 @@
-"""Back-end `embed`: Google's pretrained speech embedding + a small head trained here.
+"""The pretrained-embedding head: Google's speech embedding + a small head trained here.
 
-The embedding (speech_embedding.py) carries what a large speech corpus taught it about speech;
-the head (models/embed/: embed.safetensors weights in float16, embed.json classes, threshold, hashes) only
-learns our vocabulary from the development speakers. Rejection as the keyword spotter: the top
-class is `_unknown_` / `_silence_`, or its softmax is under the threshold chosen on the
-validation speakers. The head's forward pass is numpy, so inference needs no torch.
+The embedding (voice/speech_embedding.py) carries what a large speech corpus taught it about
+speech; the head (a model folder: embed.safetensors weights in float16, embed.json classes,
+threshold, hashes) only learns the vocabulary. Rejection as a spotter: the top class is
+`_unknown_` / `_silence_`, or its softmax is under the threshold in embed.json. The head's
+forward pass is numpy, so inference needs no torch. fusion-embed and fusion-whisper read the
+shipped head (models/embed/) as one source of their evidence.
 """
 from __future__ import annotations
 
@@ -15,16 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.hashing import file_sha256
-from brave_sim.voice.backends import top_word
+from brave_sim.hashing import check_sha256
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
-from brave_sim.voice.speech_embedding import SpeechEmbedding, fit_to_length
+from brave_sim.voice.recognizers._base import KWS_SPLIT, MODELS_DIR, top_word
+from brave_sim.voice.speech_embedding import SpeechEmbedding, shared_embedding
 
-EMBED_DIR = Path(__file__).resolve().parent / "models" / "embed"
-#: the head trained on speech_train's 2,272 speakers (issue 16; research/voice/train_embed_sc.py)
-EMBED_SC_DIR = Path(__file__).resolve().parent / "models" / "embed_sc"
-#: the same recipe + the test folder's non-test speakers' on/off/other words (issue 16, round 9)
-EMBED_SC_DEV_DIR = Path(__file__).resolve().parent / "models" / "embed_sc_dev"
+EMBED_DIR = MODELS_DIR / "embed"
 WEIGHTS_FILE = "embed.safetensors"
 META_FILE = "embed.json"
 
@@ -66,10 +63,8 @@ class EmbedHead:
             raise BraveError(f"no embed head in {model_dir} (train one: python -m research.voice.train_embed).")
         self.meta = json.loads(meta_path.read_text())
         hashes = self.meta.get("sha256", {})
-        for name in {WEIGHTS_FILE, *hashes}:   # the weights always; any other file the JSON names
-            path = model_dir / name
-            if not path.is_file() or file_sha256(path) != hashes.get(name):
-                raise BraveError(f"{path} does not match the hash in {META_FILE}; retrain or restore the files.")
+        for name in sorted({WEIGHTS_FILE, *hashes}):   # the weights always; any other file the JSON names
+            check_sha256(model_dir / name, hashes.get(name), f"the embed head's {name}")
         state = load_file(str(weights))
         self.mean, self.std = state["mean"], state["std"]
         self.members = []
@@ -87,30 +82,32 @@ class EmbedHead:
 
 
 class EmbedSpotter:
-    """Back-end `embed`: VAD-trimmed utterance -> centred in 1.5 s -> speech embedding -> head."""
+    """VAD-trimmed utterance -> centred in the head's utterance length -> speech embedding -> head.
+
+    The embedding is the process's shared one for `embedding_dir` (speech_embedding.shared_embedding),
+    so an enrolled-words route over the same utterance reuses its windows instead of computing them again.
+    """
 
     name = "embed"
 
     def __init__(self, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
                  embedding_dir: str | os.PathLike | None = None):
         self.head = EmbedHead(model_dir)
-        self.embedding = SpeechEmbedding(embedding_dir)
+        self.embedding: SpeechEmbedding = shared_embedding(embedding_dir)
         self.classes = self.head.classes
         self.threshold = float(self.head.meta["threshold"] if threshold is None else threshold)
         self.utterance_samples = int(self.head.meta["utterance_samples"])
         #: the speakers and noise files it was trained and tuned on: its own split file when the
-        #: JSON names one (embed-sc: speech_train's speakers), else the keyword spotter's split
+        #: JSON names one, else the development clips' split
         split_file = self.head.meta.get("split_file")
-        self.split_path = (Path(model_dir or EMBED_DIR) / split_file if split_file
-                           else Path(__file__).resolve().parent / "models" / "kws_split.json")
+        self.split_path = Path(model_dir or EMBED_DIR) / split_file if split_file else KWS_SPLIT
 
     @property
     def words(self) -> tuple[str, ...]:
         return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
 
     def probabilities(self, samples: np.ndarray) -> np.ndarray:
-        clip = fit_to_length(samples, self.utterance_samples)
-        return self.head.probabilities(self.embedding.embed(clip[None]))[0]
+        return self.head.probabilities(self.embedding.embed_utterance(samples, self.utterance_samples)[None])[0]
 
     def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
         return top_word(self.classes, self.probabilities(samples), self.threshold)

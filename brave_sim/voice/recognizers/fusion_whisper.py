@@ -1,24 +1,19 @@
 """Back-end `fusion-whisper`: fusion-embed's evidence (embed head + kws fold nets) plus Whisper
-tiny.en's, weighed by the same logistic ranker + verifier, trained out of fold on non-test speakers.
+tiny.en's, weighed by the same logistic ranker + verifier, trained out of fold on non-test
+speakers (research/voice/fusion_whisper_margin_cv.py). Whisper, trained on far more English than
+the command networks, hears a confidently misheard other word as the word it is, so its
+evidence helps most with rejection; its errors are independent of the two networks'.
 
-Why: fusion-embed's ranking is right ~96 % of the time out of fold but holding false accepts to
-2 % costs ~5 points: the networks cannot tell a confidently misheard other word ("bed", "house")
-from a command. Whisper, trained on 680k hours, hears those as the other words they are
-(`whisper_scores.py`); its errors are independent of the two networks'.
-
-Evidence per candidate word: fusion_embed's 11 numbers (FEATURE_NAMES there) and Whisper's
-(WHISPER_FEATURE_NAMES): the transcript log-probability of the word and its margin over the best
-rival word, the first-token log-probability, top flag, whether the greedy transcript is the word,
-another word or nothing, no-speech probability, average log-probability. The embed head, the kws
-fold nets (read from models/fusion_embed/) and Whisper's model.bin are hash-checked against the
-ones the classifier was trained beside. Plain numbers in JSON, no pickle.
-
-Round 7 adds two optional features (EXTRA_FEATURE_NAMES), used when the model's JSON names them:
-`wh_says_known_other` (Whisper's transcript is a known word -- a vocabulary word or a Speech
-Commands non-command word, KNOWN_OTHER_WORDS -- that means something else than the candidate:
-round 6 accepted `off` as `up` / `stop` while Whisper said "off") and `speech_s` (seconds of
-speech the VAD kept: noise tends to be cut short or run the whole second). A model without them
-(round 6's, look 1) loads and decides exactly as before.
+Evidence per candidate word: fusion_embed's FEATURE_NAMES and Whisper's (WHISPER_FEATURE_NAMES):
+the transcript log-probability of the word and its margin over the best rival word, the
+first-token log-probability, top flag, whether the greedy transcript is the word, another word or
+nothing, no-speech probability, average log-probability. Two optional features
+(EXTRA_FEATURE_NAMES) are used when the model's JSON names them: `wh_says_known_other` (Whisper's
+transcript is a known word -- a vocabulary word or KNOWN_OTHER_WORDS -- meaning something else
+than the candidate) and `speech_s` (seconds of speech the VAD kept); a model without them loads
+and decides on the base features alone. The embed head, the kws fold nets (read from
+models/fusion_embed/) and Whisper's model.bin are hash-checked against the ones the classifier
+was trained beside. Plain numbers in JSON, no pickle.
 """
 from __future__ import annotations
 
@@ -29,10 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.voice.fusion_embed import FusedWordDecision
-from brave_sim.voice.whisper_scores import WhisperEvidence
+from brave_sim.hashing import check_sha256, file_sha256
+from brave_sim.voice._onnx import cpu_session
+from brave_sim.voice.recognizers._base import KWS_SPLIT, MODELS_DIR, FusedWordDecision, FusionModel
+from brave_sim.voice.recognizers.embed_head import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
+from brave_sim.voice.recognizers.fusion_embed import (FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE,
+                                                      candidate_features, fold_net_probabilities)
+from brave_sim.voice.recognizers.whisper_scores import WhisperEvidence, WhisperScorer, whisper_model_dir
 
-FUSION_WHISPER_DIR = Path(__file__).resolve().parent / "models" / "fusion_whisper"
+FUSION_WHISPER_DIR = MODELS_DIR / "fusion_whisper"
 META_FILE = "fusion_whisper.json"
 #: log-probabilities are clipped to this floor (a word Whisper never considered)
 LOGP_FLOOR = -30.0
@@ -47,10 +47,6 @@ SAMPLE_RATE = 16000
 def input_files(whisper_dir=None) -> list[tuple[Path, str, str]]:
     """(path, hash key, what) of every file fusion-whisper runs beside: written by the exports,
     checked at load, so a swapped network or Whisper model is one clear sentence."""
-    from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE
-    from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
-    from brave_sim.voice.whisper_scores import whisper_model_dir
-
     whisper_dir = Path(whisper_dir) if whisper_dir else whisper_model_dir()
     return [(FUSION_EMBED_DIR / NETS_FILE, NETS_FILE, "kws fold nets"),
             (EMBED_DIR / WEIGHTS_FILE, "embed_head", "embed head"),
@@ -59,8 +55,6 @@ def input_files(whisper_dir=None) -> list[tuple[Path, str, str]]:
 
 def input_hashes() -> dict[str, str]:
     """sha256 of each input file, by hash key (the model JSON's `sha256`)."""
-    from brave_sim.hashing import file_sha256
-
     return {key: file_sha256(path) for path, key, _ in input_files()}
 
 
@@ -117,17 +111,10 @@ class WhisperFusion(FusedWordDecision):
     """Back-end `fusion-whisper`: embed head + kws fold nets (ONNX) + Whisper tiny.en + the classifier."""
 
     name = "fusion-whisper"
-    split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+    split_path = KWS_SPLIT
 
     def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
                  whisper_dir: str | os.PathLike | None = None):
-        from brave_sim.voice._onnx import cpu_session
-        from brave_sim.voice.embed import EMBED_DIR, EmbedSpotter
-        from brave_sim.voice.fusion import FusionModel
-        from brave_sim.voice.fusion_embed import FEATURE_NAMES, FUSION_EMBED_DIR, NETS_FILE
-        from brave_sim.hashing import file_sha256
-        from brave_sim.voice.whisper_scores import WhisperScorer
-
         model_dir = Path(model_dir) if model_dir else FUSION_WHISPER_DIR
         meta_path = model_dir / META_FILE
         if not meta_path.is_file():
@@ -144,9 +131,7 @@ class WhisperFusion(FusedWordDecision):
         self._columns = [known.index(n) for n in names]
         want = self.meta["sha256"]
         for path, key, what in input_files(whisper_dir):
-            if not path.is_file() or file_sha256(path) != want[key]:
-                raise BraveError(f"the {what} ({path}) is not the one fusion-whisper was trained beside "
-                                 "(hash differs or file missing); restore it or retrain fusion-whisper.")
+            check_sha256(path, want.get(key), f"the {what} fusion-whisper was trained beside")
         self.classes: list[str] = list(self.meta["classes"])
         self.model = FusionModel.from_dict(self.meta["classifier"], names)
         self.threshold = self.model.threshold if threshold is None else float(threshold)
@@ -161,8 +146,6 @@ class WhisperFusion(FusedWordDecision):
 
     def candidates(self, samples: np.ndarray) -> tuple[list[str], np.ndarray]:
         """(words, (n_words, features)): every source's evidence for each command word."""
-        from brave_sim.voice.fusion_embed import candidate_features, fold_net_probabilities
-
         words, f = candidate_features(self.embed.probabilities(samples),
                                       fold_net_probabilities(self._nets, samples), self.classes)
         ev = self.whisper.score(samples)

@@ -8,8 +8,9 @@ import pytest
 from brave_sim.errors import BraveError
 from brave_sim.voice import CommandRecognizer, read_wav
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
-from brave_sim.voice.fusion import FEATURE_NAMES, FUSION_DIR, FusionModel, LogisticModel, candidate_features
-from brave_sim.voice.sphinx_scores import SphinxEvidence
+from brave_sim.voice.recognizers.fusion_embed import FUSION_EMBED_DIR
+from research.voice.fusion import FEATURE_NAMES, FUSION_DIR, FusionModel, LogisticModel, candidate_features
+from research.voice.sphinx_scores import SphinxEvidence
 
 CLASSES = ["go", "no", "yes", UNKNOWN, SILENCE]
 
@@ -47,9 +48,9 @@ def test_fusion_model_round_trips_through_json_and_refuses_other_features():
     def logistic(k):
         return LogisticModel(rng.normal(size=k), rng.random(k) + 0.5, rng.normal(size=k), 0.3)
 
-    m = FusionModel(logistic(n), logistic(n + 1), threshold=0.7)
+    m = FusionModel(logistic(n), logistic(n + 1), threshold=0.7, feature_names=FEATURE_NAMES)
     x = rng.normal(size=(5, n))
-    back = FusionModel.from_dict(json.loads(json.dumps(m.to_dict())))
+    back = FusionModel.from_dict(json.loads(json.dumps(m.to_dict())), FEATURE_NAMES)
     assert back.best(x) == pytest.approx(m.best(x))
     j, p = m.best(x)
     assert j == int(np.argmax(m.ranker.probability(x))) and 0.0 <= p <= 1.0
@@ -57,7 +58,7 @@ def test_fusion_model_round_trips_through_json_and_refuses_other_features():
     bad = m.to_dict()
     bad["feature_names"] = bad["feature_names"][:-1]
     with pytest.raises(BraveError, match="other features"):
-        FusionModel.from_dict(bad)
+        FusionModel.from_dict(bad, FEATURE_NAMES)
 
 
 def test_fusion_recognises_unheard_speakers_and_rejects_other_speech(fusion_recognizer, heldout_clips):
@@ -85,10 +86,10 @@ def test_fusion_files_are_hash_checked(tmp_path):
     shutil.copytree(FUSION_DIR, bad)
     meta = json.loads((bad / "fusion.json").read_text())
     # the network is fusion-embed's fold nets, named relative to the fusion folder
-    shutil.copytree(FUSION_DIR.parent / "fusion_embed", tmp_path / "fusion_embed")
+    shutil.copytree(FUSION_EMBED_DIR, tmp_path / "fusion_embed")
     net = bad / meta["network"]
     net.write_bytes(net.read_bytes() + b"\0")
-    with pytest.raises(BraveError, match="does not match the hash"):
+    with pytest.raises(BraveError, match="was altered: it does not match the hash"):
         CommandRecognizer("fusion", model_dir=bad)
     with pytest.raises(BraveError, match="no fusion model"):
         CommandRecognizer("fusion", model_dir=tmp_path / "absent")

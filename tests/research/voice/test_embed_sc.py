@@ -7,9 +7,10 @@ import pytest
 
 from brave_sim.errors import BraveError
 from brave_sim.voice._audio import read_wav
-from brave_sim.voice.backends import MODELS_DIR
+from brave_sim.voice.recognizers import KWS_SPLIT
 from brave_sim.voice.dataset import list_clips, load_split
-from brave_sim.voice.embed import EMBED_SC_DEV_DIR, EMBED_SC_DIR, META_FILE, WEIGHTS_FILE, EmbedHead
+from brave_sim.voice.recognizers.embed_head import META_FILE, WEIGHTS_FILE, EmbedHead
+from research.voice.backends import EMBED_SC_DEV_DIR, EMBED_SC_DIR
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +60,7 @@ def test_recognises_test_speakers_and_rejects_noise(sc_recognizer, speech_dir):
 def test_dev_split_names_every_non_test_speaker_and_no_test_speaker(dev_recognizer, speech_dir):
     """voice-eval must leave out the 85 speakers embed-sc-dev learnt from or was tuned on, and keep the 29."""
     from brave_sim.voice.evaluate import seen_speakers
-    kws = load_split(MODELS_DIR / "kws_split.json")["speakers"]
+    kws = load_split(KWS_SPLIT)["speakers"]
     seen = seen_speakers(dev_recognizer)
     assert set(kws["train"]) | set(kws["val"]) <= seen
     assert not seen & set(kws["test"])
@@ -68,7 +69,7 @@ def test_dev_split_names_every_non_test_speaker_and_no_test_speaker(dev_recogniz
 
 def test_dev_recognises_validation_speakers_and_rejects_noise(dev_recognizer, speech_dir):
     """A functional check on the 17 validation speakers (tuned on, never fitted on), not a measure."""
-    val = set(load_split(MODELS_DIR / "kws_split.json")["speakers"]["val"])
+    val = set(load_split(KWS_SPLIT)["speakers"]["val"])
     clips = list_clips(speech_dir)
     right = []
     for word in ("stop", "no", "yes"):

@@ -1,18 +1,17 @@
 """Words a wearer enrolled: nearest-centroid on the pretrained speech embedding, and the route
 between them and the default back-end.
 
-Why this method (research/voice/enrol_eval.py, docs/voice.md "Issue 16: enrolment"): of the
-few-shot rules tried on the tuning words only (yes/no/up/down/bed, half of the speech_train
-speakers) the plain one did best: the VAD-trimmed utterance centred in 1.5 s, its nine 96-d
-embedding windows standardised by fixed speech statistics and averaged, cosine to each word's
-mean of its enrolment clips. DTW over the windows, the flattened windows, max over templates and
-cohort normalisation all did worse. A word is heard when its cosine reaches the threshold set
-for its number of enrolment clips (a 2 % false-accept point on the tuning words' other speech).
+The method (chosen on tuning words only by research/voice/enrol_eval.py; docs/voice.md tells
+what was tried): the VAD-trimmed utterance centred in 1.5 s, its embedding windows standardised
+by fixed speech statistics and averaged, cosine to each word's mean of its enrolment clips. A
+word is heard when its score reaches the threshold set for its number of enrolment clips
+(enrol_method.json).
 
 Routing: the enrolled words belong to the profile; what the default back-end says of them is
-ignored (it learnt the mode and pose words only from espeak-ng). Otherwise the better of the two
-calibrated probabilities of being right wins: the default back-end's own P(right), the
-profile's from a logistic fit on the tuning trials.
+ignored. Otherwise the better of the two calibrated probabilities of being right wins: the
+default back-end's own P(right), the profile's from a logistic fit on the tuning trials. Both
+read the utterance's embedding through the process's shared SpeechEmbedding, so it is computed
+once per utterance.
 """
 from __future__ import annotations
 
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.voice.speech_embedding import SpeechEmbedding
+from brave_sim.voice.speech_embedding import SpeechEmbedding, shared_embedding
 
 METHOD_FILE = Path(__file__).resolve().parent / "enrol_method.json"
 
@@ -132,7 +131,7 @@ class EnrolledRouter:
     def __init__(self, base, enrolled: EnrolledWords, embedding: SpeechEmbedding | None = None):
         self.base = base
         self.enrolled = enrolled
-        self.embedding = embedding or SpeechEmbedding()
+        self.embedding = embedding or shared_embedding()
         self.name = f"{getattr(base, 'name', 'backend')}+profile"
         self.last_route: str | None = None
 

@@ -1,20 +1,15 @@
-"""Back-end `fusion-embed`: the `embed` head's probabilities and the kws fold nets', weighed by a
-logistic ranker + verifier trained on out-of-fold outputs of non-test speakers.
-
-Why: out of fold (68 train+validation speakers, `fusion_embed_cv.py`) the embed head alone gets
-88.4 % of command words at 1.9 % false accepts; adding the kws fold nets' evidence lifts that to
-90.5 % at the same false-accept rate (and 81.7 % -> 88.8 % at 1 %): the two networks, one
+"""Back-end `fusion-embed`, the default: the embed head's probabilities and the kws fold nets',
+weighed by a logistic ranker + verifier (recognizers._base.FusionModel) trained on out-of-fold
+outputs of non-test speakers (research/voice/fusion_embed_cv.py). The two networks, one
 pretrained on a large corpus and one learned from scratch on log-mels, err on different clips.
-pocketsphinx's scores added nothing once the embedding was there, so this back-end has none.
 
-Evidence per candidate word (weights shared by all words, as `fusion`): the embed head's log
-softmax of the word, of its best rival, of `_unknown_` / `_silence_`, top-word flag, entropy;
-and the same five numbers from each kws fold net. The classifier learned from ONE fold net's
-outputs per clip; at run time the four nets' feature rows are averaged, which (the ranker and
-verifier being linear in the features) is the mean of four such classifiers' logits. The embed
-evidence comes from the shipped `models/embed` head, trained with the fold heads' recipe on as
-many speakers; its hash is checked against the one the classifier was trained beside. Plain
-numbers in JSON and ONNX, no pickle.
+Evidence per candidate word (weights shared by all words): the embed head's log softmax of the
+word, of its best rival, of `_unknown_` / `_silence_`, top-word flag, entropy; and the same five
+numbers (no entropy) from each kws fold net. The classifier learned from ONE fold net's outputs
+per clip; at run time the nets' feature rows are averaged, which (the ranker and verifier being
+linear in the features) is the mean of one such classifier's logits per net. The embed evidence
+comes from the shipped `models/embed` head; the nets' file and the head are hash-checked against
+the ones the classifier was trained beside. Plain numbers in JSON and ONNX, no pickle.
 """
 from __future__ import annotations
 
@@ -25,13 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.hashing import file_sha256
+from brave_sim.hashing import check_sha256
 from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
-from brave_sim.voice.fusion import FusionModel
+from brave_sim.voice.recognizers._base import KWS_SPLIT, MODELS_DIR, FusedWordDecision, FusionModel
+from brave_sim.voice.recognizers.embed_head import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
 
-FUSION_EMBED_DIR = Path(__file__).resolve().parent / "models" / "fusion_embed"
+FUSION_EMBED_DIR = MODELS_DIR / "fusion_embed"
 META_FILE = "fusion_embed.json"
 NETS_FILE = "kws_fold_nets.onnx"
 EMBED_FEATURE_NAMES = ("emb_logp", "emb_logp_rival", "emb_logp_unknown", "emb_logp_silence", "emb_is_top",
@@ -70,53 +66,27 @@ def fold_net_probabilities(session, samples: np.ndarray) -> np.ndarray:
     return session.run(None, {"logmel": log_mel(fit_to_clip(samples)[None])})[0][0]
 
 
-class FusedWordDecision:
-    """What every fused back-end does with its candidates: the classifier ranks the command
-    words by the features `candidates(samples)` gives, and the best one passes the threshold or
-    nothing is heard. Needs `classes`, `model`, `threshold` and `_ignore` (words left out)."""
-
-    @property
-    def words(self) -> tuple[str, ...]:
-        return tuple(c for c in self.classes if c not in (UNKNOWN, SILENCE))
-
-    def decide(self, samples: np.ndarray) -> tuple[str, float]:
-        """The best word and P(it is right), before the threshold."""
-        words, feats = self.candidates(samples)
-        keep = [i for i, w in enumerate(words) if w not in self._ignore]
-        j, p = self.model.best(feats[keep])
-        return words[keep[j]], p
-
-    def transcribe(self, samples: np.ndarray) -> tuple[str | None, float]:
-        word, p = self.decide(samples)
-        return (None, p) if p < self.threshold else (word, p)
-
-
 class EmbedKwsFusion(FusedWordDecision):
     """Back-end `fusion-embed`: shipped embed head + kws fold nets (ONNX) + the fused classifier."""
 
     name = "fusion-embed"
-    split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+    split_path = KWS_SPLIT
     meta_file = META_FILE
     recipe = "python -m research.voice.fusion_embed_cv --export"
 
     def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None,
                  embed_dir: str | os.PathLike | None = None):
-        from brave_sim.voice.embed import EMBED_DIR, WEIGHTS_FILE, EmbedSpotter
-
         model_dir = Path(model_dir) if model_dir else FUSION_EMBED_DIR
         meta_path = model_dir / self.meta_file
         if not meta_path.is_file():
             raise BraveError(f"no {self.name} model in {model_dir} (train one: {self.recipe}).")
         self.meta = json.loads(meta_path.read_text())
-        network = self.meta.get("network", NETS_FILE)   # a path relative to the model folder
-        nets = model_dir / network
-        if not nets.is_file() or file_sha256(nets) != self.meta["sha256"].get(network):
-            raise BraveError(f"{nets} does not match the hash in {self.meta_file}; "
-                             f"retrain or restore the {self.name} model.")
+        network = self.meta.get("network", NETS_FILE)   # its hash key; the file, relative to the model folder
+        nets = self.nets_path(model_dir, network)
+        check_sha256(nets, self.meta["sha256"].get(network), f"the kws fold nets of {self.name}")
         embed_dir = Path(embed_dir) if embed_dir else EMBED_DIR
-        if file_sha256(embed_dir / WEIGHTS_FILE) != self.meta["sha256"]["embed_head"]:
-            raise BraveError(f"the embed head in {embed_dir} is not the one {self.name} was trained beside; "
-                             f"retrain {self.name} ({self.recipe}).")
+        check_sha256(embed_dir / WEIGHTS_FILE, self.meta["sha256"].get("embed_head"),
+                     f"the embed head {self.name} was trained beside")
         if tuple(self.meta["classifier"]["feature_names"]) != FEATURE_NAMES:
             raise BraveError(f"the {self.name} model was trained on other features; retrain it.")
         self.classes: list[str] = list(self.meta["classes"])
@@ -127,6 +97,10 @@ class EmbedKwsFusion(FusedWordDecision):
             raise BraveError(f"the embed head's classes differ from {self.name}'s; retrain {self.name}.")
         self._nets = cpu_session(nets)
         self._ignore = set(self.words) - set(words) if words is not None else set()
+
+    def nets_path(self, model_dir: Path, network: str) -> Path:
+        """Where the fold nets' file named `network` in the model JSON lies."""
+        return model_dir / network
 
     def kws_probabilities(self, samples: np.ndarray) -> np.ndarray:
         """(n_nets, classes): each fold net's softmax of the utterance centred in one second."""

@@ -6,8 +6,8 @@ import shutil
 import pytest
 
 from brave_sim.errors import BraveError
-from brave_sim.voice.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
-from brave_sim.voice.fusion_sc_dev import FUSION_SC_DEV_DIR, META_FILE, NETS_PATH, ScDevKwsFusion
+from brave_sim.voice.recognizers.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
+from research.voice.fusion_sc_dev import FUSION_SC_DEV_DIR, META_FILE, NETS_PATH, ScDevKwsFusion
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +28,7 @@ def test_model_is_plain_json_naming_fusion_embeds_nets_and_checks_both_hashes(tm
     with pytest.raises(BraveError, match="hash"):
         ScDevKwsFusion(model_dir=tmp_path / "m")
     shutil.copy(FUSION_EMBED_DIR / NETS_FILE, tmp_path / "fusion_embed")
-    with pytest.raises(BraveError, match="not the one fusion-sc-dev was trained beside"):
+    with pytest.raises(BraveError, match="the embed head fusion-sc-dev was trained beside .* was altered"):
         ScDevKwsFusion(model_dir=tmp_path / "m", embed_dir=FUSION_EMBED_DIR.parent / "embed")
     with pytest.raises(BraveError, match="no fusion-sc-dev model"):
         ScDevKwsFusion(model_dir=tmp_path)
@@ -54,12 +54,12 @@ def test_decides_as_the_research_pipeline_on_real_clips(backend, data_dir):
 
 def test_split_leaves_out_every_speaker_a_part_heard(backend):
     """voice-eval must leave out the 85 development speakers (the kws nets heard them all) and keep the 29."""
-    from brave_sim.voice.backends import MODELS_DIR
+    from brave_sim.voice.recognizers import KWS_SPLIT
     from brave_sim.voice.dataset import load_split
-    from brave_sim.voice.embed import EMBED_SC_DEV_DIR
+    from research.voice.backends import EMBED_SC_DEV_DIR
 
     assert backend.split_path == EMBED_SC_DEV_DIR / "embed_sc_split.json"
-    kws = load_split(MODELS_DIR / "kws_split.json")["speakers"]
+    kws = load_split(KWS_SPLIT)["speakers"]
     seen = load_split(backend.split_path)["speakers"]
     seen = set(seen["train"]) | set(seen["val"])
     assert set(kws["train"]) | set(kws["val"]) <= seen and not seen & set(kws["test"])

@@ -1,4 +1,4 @@
-"""The `fusion` back-end: the keyword spotter's probabilities and pocketsphinx's acoustic scores,
+"""Back-end `fusion` (research): the keyword spotter's probabilities and pocketsphinx's acoustic scores,
 weighed by a small classifier trained on voices neither had been tuned on.
 
 For every command word w of the network, `candidate_features` describes the evidence that w was
@@ -18,13 +18,17 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.hashing import file_sha256
+from brave_sim.hashing import check_sha256
 from brave_sim.voice._onnx import cpu_session
 from brave_sim.voice.dataset import SILENCE, UNKNOWN
 from brave_sim.voice.features import fit_to_clip, log_mel
-from brave_sim.voice.sphinx_scores import SphinxEvidence, SphinxScorer
+from brave_sim.voice.recognizers._base import KWS_SPLIT, FusionModel, LogisticModel  # noqa: F401 (re-exported)
+from brave_sim.voice.recognizers.fusion_embed import FUSION_EMBED_DIR, NETS_FILE
+from research.voice.sphinx_scores import SphinxEvidence, SphinxScorer
 
 FUSION_DIR = Path(__file__).resolve().parent / "models" / "fusion"
+#: how the model JSON names fusion-embed's fold nets (its network and hash key)
+NETS_PATH = f"../fusion_embed/{NETS_FILE}"
 #: relative pocketsphinx scores (per frame) are clipped to this range
 GAP_FLOOR = -40.0
 
@@ -61,86 +65,18 @@ def candidate_features(proba: np.ndarray, classes: list[str], ev: SphinxEvidence
     return words, np.asarray(rows, np.float64)
 
 
-class LogisticModel:
-    """Logistic regression over standardised features, stored as plain numbers."""
-
-    def __init__(self, mean, scale, coef, intercept):
-        self.mean = np.asarray(mean, np.float64)
-        self.scale = np.asarray(scale, np.float64)
-        self.coef = np.asarray(coef, np.float64)
-        self.intercept = float(intercept)
-
-    def probability(self, features: np.ndarray) -> np.ndarray:
-        z = ((features - self.mean) / self.scale) @ self.coef + self.intercept
-        return 1.0 / (1.0 + np.exp(-np.clip(z, -50, 50)))
-
-    def to_dict(self) -> dict:
-        return {"mean": self.mean.tolist(), "scale": self.scale.tolist(), "coef": self.coef.tolist(),
-                "intercept": self.intercept}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "LogisticModel":
-        return cls(d["mean"], d["scale"], d["coef"], d["intercept"])
-
-
-def _logit(p: np.ndarray) -> np.ndarray:
-    p = np.clip(p, 1e-6, 1 - 1e-6)
-    return np.log(p / (1 - p))
-
-
-class FusionModel:
-    """Two logistic regressions with weights shared by all words, and the accept threshold.
-
-    `ranker`: P(candidate word was said) from its features, to pick the best word of an utterance;
-    `verifier`: P(that best word is right) from the best word's features and the ranker's logit,
-    trained on the best candidates only, so it learns rejection (other speech, noise, misheard)."""
-
-    def __init__(self, ranker: LogisticModel, verifier: LogisticModel, threshold: float,
-                 feature_names=FEATURE_NAMES):
-        self.ranker = ranker
-        self.verifier = verifier
-        self.threshold = float(threshold)
-        self.feature_names = tuple(feature_names)
-
-    @staticmethod
-    def verifier_features(features: np.ndarray, rank_p: np.ndarray) -> np.ndarray:
-        return np.column_stack([features, _logit(rank_p)])
-
-    def best(self, features: np.ndarray) -> tuple[int, float]:
-        """(index of the best candidate, P(it is right)) for one utterance's candidate rows."""
-        rank_p = self.ranker.probability(features)
-        j = int(np.argmax(rank_p))
-        v = self.verifier.probability(self.verifier_features(features[j:j + 1], rank_p[j:j + 1]))
-        return j, float(v[0])
-
-    def to_dict(self) -> dict:
-        return {"feature_names": list(self.feature_names), "ranker": self.ranker.to_dict(),
-                "verifier": self.verifier.to_dict(), "threshold": self.threshold}
-
-    @classmethod
-    def from_dict(cls, d: dict, feature_names: tuple[str, ...] = FEATURE_NAMES) -> "FusionModel":
-        """The classifier of a model JSON, refused unless it was trained on `feature_names`
-        (fusion's own by default; fusion-embed and fusion-whisper pass theirs)."""
-        if tuple(d["feature_names"]) != tuple(feature_names):
-            raise BraveError("the fusion model was trained on other features; retrain it "
-                             "(python -m research.voice.train_fusion).")
-        return cls(LogisticModel.from_dict(d["ranker"]), LogisticModel.from_dict(d["verifier"]),
-                   d["threshold"], d["feature_names"])
-
-
-def _check_hashes(model_dir: Path, meta: dict) -> None:
-    for name, want in meta.get("sha256", {}).items():
-        got = file_sha256(model_dir / name)
-        if got != want:
-            raise BraveError(f"{model_dir / name} does not match the hash in fusion.json; "
-                             "reinstall or retrain the fusion model.")
+def _network_file(model_dir: Path, name: str) -> Path:
+    """A file the model JSON names, relative to `model_dir`; NETS_PATH, where no fusion_embed folder
+    lies beside the model folder (the research models folder), is fusion-embed's shipped file."""
+    beside = model_dir / name
+    return beside if beside.exists() or name != NETS_PATH else FUSION_EMBED_DIR / NETS_FILE
 
 
 class FusionRecognizer:
     """Back-end `fusion`: keyword-spotter ensemble (ONNX) + pocketsphinx scores + the classifier."""
 
     name = "fusion"
-    split_path = Path(__file__).resolve().parent / "models" / "kws_split.json"
+    split_path = KWS_SPLIT
 
     def __init__(self, words=None, model_dir: str | os.PathLike | None = None, threshold: float | None = None):
         model_dir = Path(model_dir) if model_dir else FUSION_DIR
@@ -148,11 +84,12 @@ class FusionRecognizer:
         if not meta_path.is_file():
             raise BraveError(f"no fusion model in {model_dir} (train one: python -m research.voice.train_fusion).")
         self.meta = json.loads(meta_path.read_text())
-        _check_hashes(model_dir, self.meta)
+        for name, want in self.meta.get("sha256", {}).items():
+            check_sha256(_network_file(model_dir, name), want, "a file of the fusion model")
         self.classes: list[str] = list(self.meta["classes"])
-        self.model = FusionModel.from_dict(self.meta["classifier"])
+        self.model = FusionModel.from_dict(self.meta["classifier"], FEATURE_NAMES)
         self.threshold = self.model.threshold if threshold is None else float(threshold)
-        self._session = cpu_session(model_dir / self.meta["network"])
+        self._session = cpu_session(_network_file(model_dir, self.meta["network"]))
         self._sphinx = SphinxScorer(self.words)
         if words is not None:
             unknown = sorted(set(self.words) - set(words))

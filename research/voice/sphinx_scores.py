@@ -2,7 +2,7 @@
 
 The keyword spotter learned from ~70 speakers; pocketsphinx's acoustic model from many more. Here
 one utterance is decoded two ways with the same decoder and acoustic model, and the scores are
-kept instead of only the words, so a small classifier (`fusion.py`) can weigh them:
+kept instead of only the words, so a small classifier (research/voice/fusion.py) can weigh them:
 
 - `vocab`: a JSGF grammar of the command words only; the n-best list gives each word's best path
   score (how well the audio fits that word), the best word and its lattice posterior;
@@ -50,7 +50,7 @@ class SphinxScorer:
     def __init__(self, words, garbage_words=None, phone_loop: bool = False):
         import pocketsphinx
 
-        from brave_sim.voice.backends import PocketSphinx
+        from brave_sim.voice.recognizers.sphinx import PocketSphinx
 
         model = pocketsphinx.get_model_path()
         config = pocketsphinx.Config(hmm=os.path.join(model, "en-us", "en-us"),

@@ -172,16 +172,19 @@ class LiveInput:
 class LiveVoiceChannel:
     """The loop's voice channel on a live input device: the listener's commands, the device's
     level and faults (`events()`, logged by the voice stage). `say` is the simulated user's
-    voice, which no one hears here: the person at the microphone speaks instead."""
+    voice, which no one hears here: the person at the microphone speaks instead.
+
+    `backend` names the recogniser's back-end and `profile` a voice profile folder when no
+    `recognizer` is given (scenario options, voice.profile)."""
 
     name = "speech (live input device)"
 
     def __init__(self, clock: Clock, device: str | int | None = None,
                  recognizer: CommandRecognizer | None = None, backend: str | None = None,
-                 **input_options):
+                 profile=None, **input_options):
         if not clock.realtime:
             raise BraveError("a live input device needs wall time (the loop picks it for voice.input = 'mic').")
-        self.recognizer = recognizer or CommandRecognizer(backend or DEFAULT_BACKEND)
+        self.recognizer = recognizer or CommandRecognizer(backend or DEFAULT_BACKEND, profile=profile)
         self.listener = VoiceListener(self.recognizer, clock).start()
         try:
             self.input = LiveInput(self.listener.submit, clock, device, Endpointer(self.recognizer.vad),

@@ -228,3 +228,41 @@ def test_record_returns_what_was_played(sound_server, clips):
     dtype, n, loudest = result.stdout.split()
     assert dtype == "int16" and int(n) == 5 * 16000
     assert float(loudest) > -40.0  # the clip's speech peaks near -10 dBFS; silence is -96
+
+
+def test_mic_input_loads_the_scenario_profile(tmp_path, monkeypatch):
+    """voice.input = "mic" with voice.profile: the live channel's recogniser gets the profile."""
+    import numpy as np
+
+    from brave_sim import parts
+    from brave_sim.clock import WallClock
+    from brave_sim.scenario import scenario_from_dict
+    from brave_sim.voice import live
+
+    made = {}
+
+    class Recorder:
+        def __init__(self, clock, device=None, **kwargs):
+            made.update(kwargs, device=device)
+
+    monkeypatch.setattr(live, "LiveVoiceChannel", Recorder)
+    scenario = scenario_from_dict({"name": "x", "base_dir": str(tmp_path),
+                                   "voice": {"kind": "speech", "input": "mic", "profile": "ana"}}, "test")
+    parts.make_voice(scenario, np.random.default_rng(0), WallClock())
+    assert made.get("profile") == str(tmp_path / "ana")
+
+
+def test_live_channel_hands_its_profile_to_the_recognizer(monkeypatch):
+    from brave_sim.clock import WallClock
+    from brave_sim.voice import live
+
+    class Stop(Exception):
+        pass
+
+    def recognizer(backend, profile=None):
+        raise Stop((backend, profile))
+
+    monkeypatch.setattr(live, "CommandRecognizer", recognizer)
+    with pytest.raises(Stop) as got:
+        live.LiveVoiceChannel(WallClock(), profile="/p")
+    assert got.value.args[0] == (live.DEFAULT_BACKEND, "/p")

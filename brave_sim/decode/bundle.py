@@ -27,7 +27,7 @@ from safetensors.numpy import save_file as save_arrays
 
 from brave_sim.decode.members import BUNDLED_MEMBERS
 from brave_sim.errors import BraveError
-from brave_sim.hashing import file_sha256
+from brave_sim.hashing import check_sha256, file_sha256
 
 FORMAT = "brave-decoder-bundle"
 FORMAT_VERSION = 1
@@ -146,8 +146,7 @@ def verify_bundle(path) -> dict:
         f = path / name
         if not f.is_file():
             raise BraveError(f"bundle {path} lacks {name}, which its manifest lists.")
-        if file_sha256(f) != digest:
-            raise BraveError(f"bundle file {f} was altered (its sha256 does not match the manifest).")
+        check_sha256(f, digest, f"bundle file {name}", fix="restore the bundle or train it again")
     return manifest
 
 

@@ -1,11 +1,11 @@
 """The summary of a run: the figures summary.json holds and the short text a person reads."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from brave_sim.atomic import write_json_atomic
 from brave_sim.interfaces import ACTION_OF_CLASS
 
 #: Fields that depend on the machine, not on the seed (left out when comparing runs).
@@ -56,7 +56,8 @@ def comparable(summary: dict) -> dict:
 
 
 def write_summary(path: Path, summary: dict) -> None:
-    Path(path).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    """`summary` as summary.json at `path`, written whole or not at all."""
+    write_json_atomic(path, summary, indent=2, sort_keys=True)
 
 
 def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_name: str,

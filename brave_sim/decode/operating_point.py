@@ -148,11 +148,13 @@ def write_operating_point(bundle, rows: list[dict], max_rest_false: float, **abo
     import json
     from pathlib import Path
 
+    from brave_sim.atomic import write_json_atomic
+
     pick = pick_threshold(rows, max_rest_false)
     path = Path(bundle) / "manifest.json"
     manifest = json.loads(path.read_text())
     manifest["online"] = {"threshold": pick["threshold"], "hysteresis": pick["hysteresis"]}
     manifest["operating_point"] = dict(about, rest_false_budget=max_rest_false, picked=pick,
                                        tradeoff=rows)
-    path.write_text(json.dumps(manifest, indent=2))
+    write_json_atomic(path, manifest, indent=2)
     return pick

@@ -18,11 +18,11 @@ version: a step not on record is simply run again.
 from __future__ import annotations
 
 import json
-import os
 import re
 import time
 from pathlib import Path
 
+from brave_sim.atomic import write_json_atomic
 from brave_sim.errors import BraveError
 
 #: The guided flow's steps, in order (`brave session resume` runs the first not done).
@@ -152,13 +152,7 @@ class SessionFolder:
 
     def save(self) -> None:
         """Rewrite session.json atomically (a crash leaves the previous version)."""
-        file = self.path / SESSION_FILE
-        tmp = file.with_suffix(".json.tmp")
-        with open(tmp, "w") as f:
-            json.dump(self.meta, f, indent=1)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, file)
+        write_json_atomic(self.path / SESSION_FILE, self.meta)
 
 
 def _now() -> str:

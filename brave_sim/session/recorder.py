@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.atomic import write_json_atomic
 from brave_sim.errors import BraveError
 
 FORMAT = "brave-stream"
@@ -112,12 +113,7 @@ class StreamRecorder:
                 k += 1
             os.replace(self.kept, self.folder / f"{STREAM_DIR}.{k}")
         self.kept.mkdir(exist_ok=True)
-        tmp = self.kept / (HEADER_FILE + ".tmp")
-        with open(tmp, "w") as f:
-            json.dump(header, f, indent=1)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.kept / HEADER_FILE)
+        write_json_atomic(self.kept / HEADER_FILE, header)
         flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND
         for name in (SAMPLES_FILE, MARKERS_FILE):
             self._fds[name] = os.open(self.kept / name, flags, 0o644)

@@ -7,6 +7,7 @@ import os
 import time
 from pathlib import Path
 
+from brave_sim.atomic import write_json_atomic
 from brave_sim.errors import BraveError
 from brave_sim.progress import Progress, add_quiet_flag
 
@@ -173,7 +174,7 @@ def run_sweep_command(args) -> int:
     data = json.loads(summary_path.read_text())
     data["sweep_wall_s"] = round(wall, 2)
     data["episodes_per_min"] = round(60.0 * len(specs) / wall, 2) if wall > 0 else None
-    summary_path.write_text(json.dumps(data, indent=2, sort_keys=True))
+    write_json_atomic(summary_path, data, indent=2, sort_keys=True)
     best = summary["best"]
     gain = ("no HITL gain at K_a = 0 (the decoder moves nothing)" if best["ka"] == 0
             else f"HITL accuracy gain {summary['hitl_accuracy_gain']:+.1f} points")

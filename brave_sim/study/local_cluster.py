@@ -4,13 +4,16 @@
 own CPUs, ports and a private temp dir: the cluster neither joins nor is joined by any other Ray
 on the machine (no /tmp/ray/ray_current_cluster is written), and `stop()` ends only its own
 processes (`ray stop` would end every Ray process on the machine, other users' included).
+Every port the cluster binds by number comes from one block (brave_sim.study.ports: outside the
+kernel's ephemeral range, bind-tested, none twice); a `ray start` that still finds one taken is
+tried again on a new block.
 Token authentication is on, with a token of its own (`auth_env`: what a driver needs to join):
 left unset, a head enables it whenever ~/.ray/auth_token exists, and a joining node does not.
 """
 from __future__ import annotations
 
 import os
-import random
+import re
 import secrets
 import shutil
 import signal
@@ -21,8 +24,26 @@ import tempfile
 import time
 from pathlib import Path
 
+from brave_sim.study.ports import CHUNK, PortAllocator
+
 #: Worker ports each node may hand out (one per worker process, the driver's included).
 WORKER_PORTS_PER_NODE = 24
+#: Ports a node binds by number besides its workers' (node manager, object manager, metrics,
+#: dashboard agent listen and gRPC, runtime-env agent).
+NODE_PORTS = 6
+#: How often `ray start` is tried, each time on a new port block, when Ray reports a port in use.
+START_ATTEMPTS = 3
+#: What Ray's start-up log says when a port it was given is taken.
+PORT_CONFLICT = re.compile(r"used by other components|already in use|already occupied|"
+                           r"failed to bind|address in use|EADDRINUSE", re.IGNORECASE)
+
+
+class RayStartFailed(RuntimeError):
+    """`ray start` exited or did not come up; `log` holds what it said."""
+
+    def __init__(self, message: str, log: str):
+        super().__init__(message)
+        self.log = log
 
 
 def ray_binary(python: str | None = None) -> str:
@@ -31,23 +52,10 @@ def ray_binary(python: str | None = None) -> str:
 
 
 def free_port() -> int:
+    """A port that nothing listens on now (the OS's choice), e.g. to test a refused connection."""
     with socket.socket() as s:
         s.bind(("", 0))
         return s.getsockname()[1]
-
-
-def free_port_range(count: int) -> int:
-    """First port of `count` consecutive ports that are free now."""
-    for _ in range(200):
-        base = random.randrange(20000, 60000 - count)
-        try:
-            for port in range(base, base + count):
-                with socket.socket() as s:
-                    s.bind(("", port))
-            return base
-        except OSError:
-            continue
-    raise RuntimeError(f"no {count} consecutive free ports found")
 
 
 class LocalCluster:
@@ -63,10 +71,21 @@ class LocalCluster:
         # a driver process must have these before it imports ray (the token is read once)
         self.auth_env = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": token or secrets.token_hex(32)}
         self.env.update(self.auth_env)
-        # short: Ray's unix socket paths under it must stay below 108 characters
-        self.temp_dir = tempfile.mkdtemp(prefix="r", dir="/tmp")
+        self.temp_dir = self._new_temp_dir()
         self.address = ""
+        self.ports: PortAllocator | None = None
         self._procs: list[subprocess.Popen] = []
+
+    @staticmethod
+    def _new_temp_dir() -> str:
+        # short: Ray's unix socket paths under it must stay below 108 characters
+        return tempfile.mkdtemp(prefix="r", dir="/tmp")
+
+    def ports_needed(self) -> int:
+        """Every port the cluster binds by number: the head's GCS, and each node's own ports and
+        worker ports (the Ray Client server, which would take one more, needs ray[client] and is
+        not started without it)."""
+        return 1 + self.nodes * (NODE_PORTS + WORKER_PORTS_PER_NODE)
 
     def __enter__(self) -> "LocalCluster":
         try:
@@ -79,16 +98,17 @@ class LocalCluster:
     def __exit__(self, *exc) -> None:
         self.stop()
 
-    def _node_args(self) -> list[str]:
-        base = free_port_range(WORKER_PORTS_PER_NODE)
+    def _node_args(self, ports: PortAllocator) -> list[str]:
+        own = iter(ports.take(NODE_PORTS))
+        workers = ports.take(WORKER_PORTS_PER_NODE)
         return ["--block", "--temp-dir", self.temp_dir,
                 "--num-cpus", str(self.cpus), "--num-gpus", "0",
-                "--node-manager-port", str(free_port()), "--object-manager-port", str(free_port()),
-                "--min-worker-port", str(base), "--max-worker-port", str(base + WORKER_PORTS_PER_NODE - 1),
-                "--metrics-export-port", str(free_port()),
-                "--dashboard-agent-listen-port", str(free_port()),
-                "--dashboard-agent-grpc-port", str(free_port()),
-                "--runtime-env-agent-port", str(free_port()),
+                "--node-manager-port", str(next(own)), "--object-manager-port", str(next(own)),
+                "--worker-port-list", ",".join(map(str, workers)),
+                "--metrics-export-port", str(next(own)),
+                "--dashboard-agent-listen-port", str(next(own)),
+                "--dashboard-agent-grpc-port", str(next(own)),
+                "--runtime-env-agent-port", str(next(own)),
                 "--object-store-memory", str(100 * 1024 * 1024), "--disable-usage-stats"]
 
     def _launch(self, args: list[str], name: str) -> None:
@@ -99,11 +119,12 @@ class LocalCluster:
         deadline = time.monotonic() + self.timeout_s
         while "Ray runtime started" not in self.log(name):
             if proc.poll() is not None:
-                raise RuntimeError(f"`ray start` for {name} exited {proc.returncode}:\n{self.log(name)[-3000:]}"
-                                   f"\nhead log:\n{self.log('head')[-3000:]}")
+                raise RayStartFailed(f"`ray start` for {name} exited {proc.returncode}:\n"
+                                     f"{self.log(name)[-3000:]}\nhead log:\n{self.log('head')[-3000:]}",
+                                     self.log(name) + self.log("head"))
             if time.monotonic() > deadline:
-                raise RuntimeError(f"`ray start` for {name} not up in {self.timeout_s:.0f} s:\n"
-                                   f"{self.log(name)[-3000:]}")
+                raise RayStartFailed(f"`ray start` for {name} not up in {self.timeout_s:.0f} s:\n"
+                                     f"{self.log(name)[-3000:]}", self.log(name) + self.log("head"))
             time.sleep(0.2)
 
     def log(self, name: str) -> str:
@@ -111,15 +132,40 @@ class LocalCluster:
         return path.read_text(errors="replace") if path.exists() else ""
 
     def start(self) -> str:
-        self._launch(["--head", "--port", str(free_port()), "--include-dashboard=false",
-                      *self._node_args()], "head")
+        """Start the head, then the other nodes, all on ports of one new block; when Ray says a
+        port is taken (another program bound it after the check), again on a new block."""
+        for attempt in range(1, START_ATTEMPTS + 1):
+            # slack for ports found busy in the block
+            self.ports = PortAllocator(self.ports_needed() + CHUNK)
+            try:
+                return self._start_on(self.ports)
+            except RayStartFailed as exc:
+                if attempt == START_ATTEMPTS or not PORT_CONFLICT.search(exc.log):
+                    raise
+            self._end_processes()
+            self.ports.release()
+            shutil.rmtree(self.temp_dir, ignore_errors=True)
+            self.temp_dir = self._new_temp_dir()
+        raise AssertionError("unreachable")
+
+    def _start_on(self, ports: PortAllocator) -> str:
+        self._launch(["--head", "--port", str(ports.port()), "--include-dashboard=false",
+                      *self._node_args(ports)], "head")
         # the address `ray start --head` prints for joining nodes, as users copy it
         self.address = (Path(self.temp_dir) / "ray_current_cluster").read_text().strip()
         for i in range(1, self.nodes):
-            self._launch([f"--address={self.address}", *self._node_args()], f"node{i}")
+            self._launch([f"--address={self.address}", *self._node_args(ports)], f"node{i}")
         return self.address
 
     def stop(self) -> None:
+        """End this cluster's processes (`_end_processes`), give its ports back and remove its
+        temp dir."""
+        self._end_processes()
+        if self.ports is not None:
+            self.ports.release()
+        shutil.rmtree(self.temp_dir, ignore_errors=True)
+
+    def _end_processes(self) -> None:
         """SIGTERM each `ray start --block` (it stops its node's processes), then kill what is
         left of this cluster only: its process groups and any process naming its temp dir."""
         for proc in reversed(self._procs):
@@ -142,7 +188,6 @@ class LocalCluster:
             except ProcessLookupError:
                 pass
         self._procs.clear()
-        shutil.rmtree(self.temp_dir, ignore_errors=True)
 
     def leftover_pids(self) -> list[int]:
         """Processes still alive whose command line names this cluster's temp dir."""

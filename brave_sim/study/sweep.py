@@ -15,6 +15,7 @@ from typing import Callable
 
 import numpy as np
 
+from brave_sim.atomic import write_json_atomic
 from brave_sim.study import plots
 from brave_sim.study.aggregate import summarize
 from brave_sim.study.grid import EpisodeSpec, build_grid
@@ -101,8 +102,7 @@ def write_outputs(rows: list[dict], out_dir: Path, limit_s: float | None = None,
         summary["hitl_accuracy_plot_cell"] = {"ka": shown["ka"], "kh": shown["kh"]}
     with open(out_dir / "curves.json", "w") as f:
         json.dump([{k: r[k] for k in SPEC_COLUMNS} | r["_curves"] for r in rows if r.get("_curves")], f)
-    with open(out_dir / "summary.json", "w") as f:
-        json.dump(_json_safe(summary), f, indent=2, sort_keys=True)
+    write_json_atomic(out_dir / "summary.json", _json_safe(summary), indent=2, sort_keys=True)
     return summary
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.atomic import write_bytes_atomic, write_json_atomic
 from brave_sim.errors import BraveError
 from brave_sim.hashing import file_sha256
 
@@ -41,15 +42,6 @@ class VoiceProfile:
         return EnrolledWords(self.words, self.windows, self.clip_words)
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
 def save_profile(profile: VoiceProfile, folder: str | os.PathLike) -> Path:
     """Write the profile into `folder` (created); the old one stays until the new one is whole."""
     from safetensors.numpy import save
@@ -59,11 +51,11 @@ def save_profile(profile: VoiceProfile, folder: str | os.PathLike) -> Path:
     blob = save({"windows": np.ascontiguousarray(profile.windows, np.float32)})
     digest = hashlib.sha256(blob).hexdigest()
     name = f"embeddings-{digest[:16]}.safetensors"
-    _write_atomic(folder / name, blob)
+    write_bytes_atomic(folder / name, blob)
     meta = {"format": FORMAT, "meanings": {w: list(m) for w, m in profile.meanings.items()},
             "clip_words": list(profile.clip_words), "sources": list(profile.sources),
             "embeddings_file": name, "sha256": {name: digest}}
-    _write_atomic(folder / PROFILE_JSON, (json.dumps(meta, indent=1) + "\n").encode())
+    write_json_atomic(folder / PROFILE_JSON, meta)
     for old in folder.glob("embeddings-*.safetensors"):  # derived data only, never a recording
         if old.name != name:
             old.unlink()

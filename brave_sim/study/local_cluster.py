@@ -12,6 +12,7 @@ left unset, a head enables it whenever ~/.ray/auth_token exists, and a joining n
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import secrets
@@ -26,6 +27,8 @@ from pathlib import Path
 
 from brave_sim.study.ports import CHUNK, PortAllocator
 
+#: The head's port options besides its node's (`LocalCluster.head_port_flags`).
+HEAD_PORTS = ("--port", "--dashboard-port")
 #: Worker ports each node may hand out (one per worker process, the driver's included).
 WORKER_PORTS_PER_NODE = 24
 #: Ports a node binds by number besides its workers' (node manager, object manager, metrics,
@@ -44,6 +47,11 @@ class RayStartFailed(RuntimeError):
     def __init__(self, message: str, log: str):
         super().__init__(message)
         self.log = log
+
+
+def ray_client_installed() -> bool:
+    """Whether Ray's client dependencies are installed (Ray's own test: grpc imports)."""
+    return importlib.util.find_spec("grpc") is not None
 
 
 def ray_binary(python: str | None = None) -> str:
@@ -82,10 +90,16 @@ class LocalCluster:
         return tempfile.mkdtemp(prefix="r", dir="/tmp")
 
     def ports_needed(self) -> int:
-        """Every port the cluster binds by number: the head's GCS, and each node's own ports and
-        worker ports (the Ray Client server, which would take one more, needs ray[client] and is
-        not started without it)."""
-        return 1 + self.nodes * (NODE_PORTS + WORKER_PORTS_PER_NODE)
+        """Every port the cluster may bind by number: the head's (`HEAD_PORTS`, with the Ray
+        Client server's where ray[client] is installed), and each node's own and worker ports."""
+        return len(self.head_port_flags()) + self.nodes * (NODE_PORTS + WORKER_PORTS_PER_NODE)
+
+    @staticmethod
+    def head_port_flags() -> tuple[str, ...]:
+        """The head's own port options: GCS, the dashboard's (given though the dashboard is
+        off, so Ray reserves none of its defaults), and the Ray Client server's when ray[client]
+        is installed (`ray start --head` then starts one; without it Ray refuses the option)."""
+        return HEAD_PORTS + (("--ray-client-server-port",) if ray_client_installed() else ())
 
     def __enter__(self) -> "LocalCluster":
         try:
@@ -149,8 +163,8 @@ class LocalCluster:
         raise AssertionError("unreachable")
 
     def _start_on(self, ports: PortAllocator) -> str:
-        self._launch(["--head", "--port", str(ports.port()), "--include-dashboard=false",
-                      *self._node_args(ports)], "head")
+        head = [a for flag in self.head_port_flags() for a in (flag, str(ports.port()))]
+        self._launch(["--head", *head, "--include-dashboard=false", *self._node_args(ports)], "head")
         # the address `ray start --head` prints for joining nodes, as users copy it
         self.address = (Path(self.temp_dir) / "ray_current_cluster").read_text().strip()
         for i in range(1, self.nodes):

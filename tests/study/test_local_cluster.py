@@ -3,16 +3,18 @@ port it passes comes from one block, none twice, none in the ephemeral range; a 
 that Ray reports is tried again on a new block, any other failure is not."""
 import json
 import os
+import re
+import subprocess
 import sys
 import textwrap
 
 import pytest
 
 from brave_sim.study.local_cluster import (NODE_PORTS, WORKER_PORTS_PER_NODE, LocalCluster,
-                                           RayStartFailed)
+                                           RayStartFailed, ray_binary, ray_client_installed)
 from brave_sim.study.ports import ephemeral_range
 
-PORT_FLAGS = ("--port", "--node-manager-port", "--object-manager-port",
+PORT_FLAGS = ("--port", "--dashboard-port", "--ray-client-server-port", "--node-manager-port", "--object-manager-port",
               "--metrics-export-port", "--dashboard-agent-listen-port",
               "--dashboard-agent-grpc-port", "--runtime-env-agent-port")
 
@@ -62,7 +64,9 @@ def test_every_port_of_a_cluster_comes_from_one_block_once(tmp_path):
     runs = calls_of(calls)
     assert len(runs) == 3 and "--head" in runs[0] and runs[1][1].startswith("--address=")
     ports = [p for args in runs for p in ports_of(args)]
-    assert len(ports) == 1 + 3 * (NODE_PORTS + WORKER_PORTS_PER_NODE) == len(set(ports))
+    head = len(LocalCluster.head_port_flags())
+    assert len(ports) == head + 3 * (NODE_PORTS + WORKER_PORTS_PER_NODE) == len(set(ports))
+    assert cluster.ports_needed() == len(ports)
     first, last = ephemeral_range()
     assert all(p in block and not first <= p <= last for p in ports)
     assert not cluster.leftover_pids() and not os.path.exists(cluster.temp_dir)
@@ -85,3 +89,24 @@ def test_another_failure_is_not_retried(tmp_path):
         with LocalCluster(nodes=1, cpus=1, ray=ray, env=dict(os.environ)):
             pass
     assert len(calls_of(calls)) == 1
+
+
+def test_every_port_option_of_ray_start_is_pinned(tmp_path):
+    """Each *port* option the installed `ray start` has is one the cluster passes, so no port is
+    left to Ray's defaults or its own choice (min/max worker ports: the worker port list
+    overrides them; the client server's: only where ray[client] is there to start one)."""
+    ray_help = subprocess.run([ray_binary(), "start", "--help"], capture_output=True, text=True,
+                              timeout=120, env=dict(os.environ, RAY_USAGE_STATS_ENABLED="0"))
+    assert ray_help.returncode == 0, ray_help.stderr
+    options = set(re.findall(r"--[a-z-]*port[a-z-]*", ray_help.stdout))
+    assert "--node-manager-port" in options and "--worker-port-list" in options
+    ray, calls = fake_ray(tmp_path, None)
+    with LocalCluster(nodes=2, cpus=1, ray=ray, env=dict(os.environ)):
+        pass
+    head, node = calls_of(calls)
+    given = {a.split("=")[0] for a in head if a.startswith("--") and "port" in a}
+    not_needed = {"--min-worker-port", "--max-worker-port"} | (
+        set() if ray_client_installed() else {"--ray-client-server-port"})
+    assert options - not_needed <= given
+    assert {a for a in node if a.startswith("--") and "port" in a} == \
+        given - set(LocalCluster.head_port_flags())

@@ -7,6 +7,7 @@ Usage: .venv/bin/python -m research.decoder.summarise [RUN...]
 run (MODEL_B may be OTHER_RUN/MODEL, a run on the same folds, or "chance"), their mean difference, how many subjects each wins, and the Wilcoxon signed-rank p-value
 over subjects; --epochs: the epochs early stopping chose in each fold, per deep member)
 """
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -96,17 +97,59 @@ def chosen_epochs(run: Path, model: str = "ensemble") -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    if sys.argv[1:2] == ["--paired"]:
-        key = "per_subject_trial" if "--trial" in sys.argv[5:] else "per_subject"
-        print(paired(HERE / sys.argv[2], sys.argv[3], sys.argv[4], key))
-        raise SystemExit(0)
-    if sys.argv[1:2] == ["--epochs"]:
-        print(chosen_epochs(HERE / sys.argv[2], *sys.argv[3:4]))
-        raise SystemExit(0)
-    runs = [HERE / a for a in sys.argv[1:]] or sorted(p.parent for p in HERE.glob("*/results.json"))
+def _run(name: str) -> Path:
+    """The run folder `name` under docs/results/, or SystemExit(2) with one sentence."""
+    run = HERE / name
+    if not (run / "results.json").is_file():
+        print(f"summarise: no results.json in {run}", file=sys.stderr)
+        raise SystemExit(2)
+    return run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m research.decoder.summarise",
+        description="Markdown tables of docs/results/*/results.json (every run, or the RUNs named).")
+    parser.add_argument("runs", nargs="*", metavar="RUN", help="run folders under docs/results/")
+    what = parser.add_mutually_exclusive_group()
+    what.add_argument("--paired", nargs=3, metavar=("RUN", "MODEL_A", "MODEL_B"),
+                      help="per-subject accuracy of two models of RUN (MODEL_B may be "
+                           "OTHER_RUN/MODEL or chance): mean difference, wins, Wilcoxon p")
+    what.add_argument("--epochs", nargs="+", metavar=("RUN", "MODEL"),
+                      help="the epochs early stopping chose in each fold (default model ensemble)")
+    parser.add_argument("--trial", action="store_true",
+                        help="with --paired: trial-vote accuracy instead of window accuracy")
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return _summarise(parser, args)
+    except KeyError as exc:
+        print(f"summarise: the run has no model {exc}", file=sys.stderr)
+        return 2
+
+
+def _summarise(parser, args) -> int:
+    if args.paired:
+        run, a, b = args.paired
+        print(paired(_run(run), a, b, "per_subject_trial" if args.trial else "per_subject"))
+        return 0
+    if args.epochs:
+        if len(args.epochs) > 2:
+            parser.error("--epochs takes RUN and at most one MODEL")
+        print(chosen_epochs(_run(args.epochs[0]), *args.epochs[1:]))
+        return 0
+    runs = [_run(a) for a in args.runs] or sorted(p.parent for p in HERE.glob("*/results.json"))
     for run in runs:
         print(table(run))
         s = sweep_table(run)
         if s:
             print(s)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

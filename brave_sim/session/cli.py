@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from pathlib import Path
 
 from brave_sim.progress import Progress, add_quiet_flag
@@ -172,6 +173,14 @@ def cmd_resume(args) -> int:
     with Progress(f"brave session resume {folder.name}", quiet=args.quiet) as progress:
         ran = resume(folder, SessionOptions.of(folder), progress=progress)
     print(f"session {folder.name}: ran {', '.join(ran)}")
+    run = folder.last("run")
+    if run is not None and not run["summary"].get("success"):
+        # as `brave run` and `brave session run`: the episode ran, the grasp was not completed
+        why = run["summary"].get("reason")
+        print(f"session {folder.name}: the run in {run['outputs'].get('run', 'runs/')} did not grasp"
+              f"{f' ({why})' if why else ''}; try again with `brave session run {folder.name}`.",
+              file=sys.stderr)
+        return 1
     return 0
 
 

@@ -150,6 +150,25 @@ def test_resume_stops_at_a_failing_step_and_keeps_it_on_record(tmp_path, capsys)
     assert folder.next_step() == "train"
 
 
+def test_resume_exits_non_zero_when_the_run_did_not_grasp(tmp_path, capsys):
+    folder = new(tmp_path)
+    for step in ("check", "calibrate", "train", "operating-point", "enrol"):
+        folder.record_step(step, summary={"recorded by": "the test"})
+    (folder.step_dir("run") / "1").mkdir()
+    folder.record_step("run", outputs={"run": folder.step_dir("run") / "1"},
+                       summary={"success": False, "reason": "timeout", "run": 1})
+    capsys.readouterr()
+    assert main(["session", "resume", "ana", "--root", str(tmp_path)]) == 1   # as `brave run`
+    err = capsys.readouterr().err.strip()
+    assert err == ("session ana: the run in runs/1 did not grasp (timeout); try again with "
+                   "`brave session run ana`.")
+    assert steps_of(tmp_path)[-1] == ("report", "done")
+    folder = SessionFolder.open("ana", tmp_path)
+    folder.record_step("run", outputs={"run": "runs/1"}, summary={"success": True, "run": 1})
+    assert main(["session", "resume", "ana", "--root", str(tmp_path)]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_a_folder_of_another_montage_is_refused(tmp_path, capsys):
     SessionFolder.create("eight", source="synthetic", ch_names=CYTON_DAISY_CHANNELS[:8], sfreq=250.0,
                          root=tmp_path)

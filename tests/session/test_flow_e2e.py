@@ -113,14 +113,16 @@ def test_resume_on_the_synthetic_board_with_web_cues(tmp_path, capsys):
     root = tmp_path / "sessions"
     assert session(root, "bo", "new", "--source", "brainflow:synthetic", "--cues", "web",
                    "--cue-wait-s", "0", *SHORT) == 0
-    assert session(root, "bo", "resume") == 0
+    code = session(root, "bo", "resume")
     folder = SessionFolder.open("bo", root)
+    grasped = folder.last("run")["summary"]["success"]
+    assert code == (0 if grasped else 1)     # as `brave run`: 1 when the grasp was not completed
     assert [s["step"] for s in folder.meta["steps"] if s["status"] == "done"] == [*STEPS, "report"]
     assert folder.last("enrol")["summary"]["skipped"]
     assert "voice enrolment skipped" in capsys.readouterr().out
     assert folder.last("run")["summary"]["backend"] == "sim"
     # a second resume has nothing left but the report
-    assert session(root, "bo", "resume") == 0
+    assert session(root, "bo", "resume") == (0 if grasped else 1)
     assert [s["step"] for s in SessionFolder.open("bo", root).meta["steps"]][-1] == "report"
 
 

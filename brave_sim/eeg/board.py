@@ -28,7 +28,7 @@ _ALIASES = {"cyton_daisy": "CYTON_DAISY_BOARD", "cyton": "CYTON_BOARD", "synthet
 
 def board_id_of(name: str) -> int:
     """BrainFlow's board id for a name such as `cyton_daisy`, `synthetic` or `playback`."""
-    from brainflow.board_shim import BoardIds
+    from brave_sim.eeg.brainflow_api import BoardIds
 
     key = _ALIASES.get(name.lower(), name.upper())
     for candidate in (key, key + "_BOARD"):
@@ -92,7 +92,7 @@ class BrainFlowSource:
     def __init__(self, board: str = "cyton_daisy", clock=None, serial_port: str | None = None,
                  file: str | None = None, gain: int = 8, sfreq: float = CYTON_DAISY_SFREQ,
                  master_board: str = "cyton_daisy", loop: bool = False, name: str | None = None):
-        from brainflow.board_shim import BoardShim, BrainFlowError, BrainFlowInputParams
+        from brave_sim.eeg.brainflow_api import BoardShim, BrainFlowError, BrainFlowInputParams
 
         BoardShim.disable_board_logger()
         self.clock = clock

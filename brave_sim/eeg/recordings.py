@@ -65,10 +65,8 @@ def _check_edf_complete(path: Path, raw: mne.io.BaseRaw) -> None:
 
 
 def _read_brainflow_csv(path: Path, board: str) -> mne.io.RawArray:
-    from brainflow.board_shim import BoardShim
-    from brainflow.data_filter import DataFilter
-
     from brave_sim.eeg.board import board_id_of
+    from brave_sim.eeg.brainflow_api import BoardShim, DataFilter
 
     board_id = board_id_of(board)
     rows = [line for line in path.read_text().splitlines() if line.strip()]

@@ -75,3 +75,20 @@ def test_playback_board_plays_a_brainflow_file(tmp_path):
 def test_missing_dongle_is_one_sentence():
     with pytest.raises(BraveError, match="could not start board cyton_daisy"):
         BrainFlowSource("cyton_daisy", WallClock(), serial_port="/dev/ttyUSB_not_there")
+
+
+def test_a_brainflow_command_says_its_sentence_and_no_pkg_resources_warning(tmp_path):
+    """BrainFlow's pkg_resources UserWarning (two lines and a path) is not shown to a user."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    done = subprocess.run(
+        [sys.executable, "-m", "brave_sim.cli", "session", "new", "x", "--root", str(tmp_path),
+         "--source", "brainflow:cyton_daisy,serial_port=/dev/ttyUSB_brave_nowhere"],
+        capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 2
+    assert "pkg_resources" not in done.stderr and "Warning" not in done.stderr, done.stderr
+    assert done.stderr.strip().count("\n") == 0
+    assert "no board answers on /dev/ttyUSB_brave_nowhere" in done.stderr

@@ -56,9 +56,12 @@ def parse_board_spec(arg: str) -> tuple[str, dict]:
 
 def start_error(board: str, exc, serial_port: str | None) -> str:
     """BrainFlow's error code as the sentence a wearer's operator can act on."""
-    code = getattr(exc, "exit_code", None)
-    name = {1: "PORT_ALREADY_OPEN_ERROR", 2: "UNABLE_TO_OPEN_PORT_ERROR", 7: "BOARD_NOT_READY_ERROR",
-            13: "INVALID_ARGUMENTS_ERROR", 16: "ANOTHER_BOARD_IS_CREATED_ERROR"}.get(code)
+    from brave_sim.eeg.brainflow_api import BrainFlowExitCodes
+
+    try:
+        name = BrainFlowExitCodes(getattr(exc, "exit_code", None)).name
+    except ValueError:      # no exit code, or one this BrainFlow does not know
+        name = None
     where = f"on {serial_port}" if serial_port else "(no serial port given)"
     why = {"PORT_ALREADY_OPEN_ERROR": "it is busy: another program or session holds its port",
            "ANOTHER_BOARD_IS_CREATED_ERROR": "it is busy: another session of this board is open "
@@ -69,7 +72,7 @@ def start_error(board: str, exc, serial_port: str | None) -> str:
                                     "dongle's switch on PC?)",
            "INVALID_ARGUMENTS_ERROR": f"BrainFlow refused the board's settings {where} (a Cyton "
                                       "needs serial_port=..., a playback board file=...)"}
-    return f"BrainFlow could not start board {board}: {why[name] if name else exc}."
+    return f"BrainFlow could not start board {board}: {why.get(name, exc)}."
 
 
 def gain_commands(gain: int, n_channels: int = 16) -> list[str]:

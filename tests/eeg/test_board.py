@@ -77,6 +77,29 @@ def test_missing_dongle_is_one_sentence():
         BrainFlowSource("cyton_daisy", WallClock(), serial_port="/dev/ttyUSB_not_there")
 
 
+def test_start_errors_are_named_by_brainflows_own_exit_codes():
+    import inspect
+    import re
+
+    from brainflow.exit_codes import BrainFlowError, BrainFlowExitCodes
+
+    from brave_sim.eeg.board import start_error
+
+    # the codes come from brainflow.exit_codes, not a copy of their numbers
+    assert not re.search(r"\{\s*\d+\s*:", inspect.getsource(start_error))
+    said = {code: start_error("cyton_daisy", BrainFlowError("x", code), "/dev/ttyX")
+            for code in BrainFlowExitCodes}
+    assert "it is busy: another program" in said[BrainFlowExitCodes.PORT_ALREADY_OPEN_ERROR]
+    assert "no board answers on /dev/ttyX" in said[BrainFlowExitCodes.UNABLE_TO_OPEN_PORT_ERROR]
+    assert "does not answer" in said[BrainFlowExitCodes.BOARD_NOT_READY_ERROR]
+    assert "refused the board's settings" in said[BrainFlowExitCodes.INVALID_ARGUMENTS_ERROR]
+    assert "another session of this board" in said[BrainFlowExitCodes.ANOTHER_BOARD_IS_CREATED_ERROR]
+    assert said[BrainFlowExitCodes.SER_PORT_ERROR] == \
+        "BrainFlow could not start board cyton_daisy: SER_PORT_ERROR:3 x."
+    assert start_error("synthetic", RuntimeError("odd"), None) == \
+        "BrainFlow could not start board synthetic: odd."
+
+
 def test_a_brainflow_command_says_its_sentence_and_no_pkg_resources_warning(tmp_path):
     """BrainFlow's pkg_resources UserWarning (two lines and a path) is not shown to a user."""
     import os

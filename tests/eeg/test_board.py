@@ -75,3 +75,43 @@ def test_playback_board_plays_a_brainflow_file(tmp_path):
 def test_missing_dongle_is_one_sentence():
     with pytest.raises(BraveError, match="could not start board cyton_daisy"):
         BrainFlowSource("cyton_daisy", WallClock(), serial_port="/dev/ttyUSB_not_there")
+
+
+def test_start_errors_are_named_by_brainflows_own_exit_codes():
+    import inspect
+    import re
+
+    from brainflow.exit_codes import BrainFlowError, BrainFlowExitCodes
+
+    from brave_sim.eeg.board import start_error
+
+    # the codes come from brainflow.exit_codes, not a copy of their numbers
+    assert not re.search(r"\{\s*\d+\s*:", inspect.getsource(start_error))
+    said = {code: start_error("cyton_daisy", BrainFlowError("x", code), "/dev/ttyX")
+            for code in BrainFlowExitCodes}
+    assert "it is busy: another program" in said[BrainFlowExitCodes.PORT_ALREADY_OPEN_ERROR]
+    assert "no board answers on /dev/ttyX" in said[BrainFlowExitCodes.UNABLE_TO_OPEN_PORT_ERROR]
+    assert "does not answer" in said[BrainFlowExitCodes.BOARD_NOT_READY_ERROR]
+    assert "refused the board's settings" in said[BrainFlowExitCodes.INVALID_ARGUMENTS_ERROR]
+    assert "another session of this board" in said[BrainFlowExitCodes.ANOTHER_BOARD_IS_CREATED_ERROR]
+    assert said[BrainFlowExitCodes.SER_PORT_ERROR] == \
+        "BrainFlow could not start board cyton_daisy: SER_PORT_ERROR:3 x."
+    assert start_error("synthetic", RuntimeError("odd"), None) == \
+        "BrainFlow could not start board synthetic: odd."
+
+
+def test_a_brainflow_command_says_its_sentence_and_no_pkg_resources_warning(tmp_path):
+    """BrainFlow's pkg_resources UserWarning (two lines and a path) is not shown to a user."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    done = subprocess.run(
+        [sys.executable, "-m", "brave_sim.cli", "session", "new", "x", "--root", str(tmp_path),
+         "--source", "brainflow:cyton_daisy,serial_port=/dev/ttyUSB_brave_nowhere"],
+        capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 2
+    assert "pkg_resources" not in done.stderr and "Warning" not in done.stderr, done.stderr
+    assert done.stderr.strip().count("\n") == 0
+    assert "no board answers on /dev/ttyUSB_brave_nowhere" in done.stderr

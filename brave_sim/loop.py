@@ -92,7 +92,7 @@ class _Episode:
     def _setup(self) -> None:
         """Build every part the scenario names, then the stages of the tick around them."""
         sc = self.sc
-        live_eeg = sc.eeg.source.split(":", 1)[0] in ("lsl", "brainflow")
+        live_eeg = sc.eeg.spec.live
         live_voice = sc.voice.kind == "speech" and sc.voice.input == "mic"
         live = self.backend_kind == "serial" or live_eeg or live_voice
         self.clock: Clock = WallClock() if live else SimClock()
@@ -106,7 +106,7 @@ class _Episode:
             self.parts.append(self.source)
         self.decoder = make_decoder(sc, self.rng_decoder)
         filt = make_filter(sc, self.source, self.decoder)
-        adapting = sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
+        adapting = sc.decoder.kind == "bundle" and sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
         self.voice = make_voice(sc, self.rng_voice, self.clock, self.seed)
         user = make_user(sc, plan, self.voice, self.rng_user)
         controller, smoother = make_controller(sc, limits, self.backend.read().positions)

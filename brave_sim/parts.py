@@ -16,7 +16,7 @@ import numpy as np
 from brave_sim.clock import Clock
 from brave_sim.control import JointLimits
 from brave_sim.errors import BraveError
-from brave_sim.scenario import Scenario, eeg_files
+from brave_sim.scenario import Scenario
 from brave_sim.sim.decoder_model import SimulatedDecoder, default_confusion
 from brave_sim.sim.voice_model import MeasuredVoiceChannel, SimulatedVoiceChannel, load_voice_rates
 
@@ -58,15 +58,13 @@ def make_backend(kind: str, scenario: Scenario, seed: int, port: str | None = No
 
 def make_eeg_source(scenario: Scenario, clock: Clock, seed: int):
     """The EEG source the scenario names, or None for `source = "none"`."""
-    spec = scenario.eeg.source
-    if spec == "none":
+    spec = scenario.eeg.spec
+    if spec.kind == "none":
         return None
-    files = eeg_files(spec)
-    if files:
-        spec = spec.split(":", 1)[0] + ":" + ",".join(str(scenario.resolve(f)) for f in files)
+    spec = spec.with_files(scenario.resolve)
     mod = _need("brave_sim.eeg.sources", "the EEG sources")
     options = {}
-    if spec == "synthetic" and scenario.eeg.cohort_seed is not None:
+    if spec.kind == "synthetic" and scenario.eeg.cohort_seed is not None:
         synthetic = _need("brave_sim.eeg.synthetic", "the synthetic EEG cohort")
         options["params"] = synthetic.cohort_member(scenario.eeg.subject, scenario.eeg.cohort_seed)
     return mod.make_source(spec, clock=clock, seed=seed, subject=scenario.eeg.subject, **options)
@@ -76,7 +74,8 @@ def filter_settings(scenario: Scenario, decoder=None) -> dict:
     """Band, notch and order of the streaming filter: a bundle's own (what it was trained on,
     from its manifest) unless `decoder.bundle_filters = false`, else the scenario's eeg keys."""
     manifest = getattr(decoder, "manifest", None) or {}
-    filters = manifest.get("filters") if scenario.decoder.bundle_filters else None
+    own = scenario.decoder.kind == "bundle" and scenario.decoder.bundle_filters
+    filters = manifest.get("filters") if own else None
     if filters:
         return _need("brave_sim.eeg.filters", "the streaming EEG filters").filter_options(filters)
     return {"band": tuple(scenario.eeg.band), "notch": scenario.eeg.notch}

@@ -37,23 +37,6 @@ def board_id_of(name: str) -> int:
     raise BraveError(f"unknown BrainFlow board {name!r}; try cyton_daisy, cyton, synthetic or playback")
 
 
-#: what the spec string of a board may set (`brainflow:BOARD,KEY=VALUE,...`)
-SPEC_KEYS = ("serial_port", "file", "gain")
-
-
-def parse_board_spec(arg: str) -> tuple[str, dict]:
-    """ "cyton_daisy,serial_port=/dev/ttyUSB0" -> ("cyton_daisy", {"serial_port": "/dev/ttyUSB0"})."""
-    board, *items = [part.strip() for part in arg.split(",")]
-    options = {}
-    for item in filter(None, items):
-        key, eq, value = item.partition("=")
-        if not eq or key.strip() not in SPEC_KEYS:
-            raise BraveError(f"brainflow:{arg}: {item!r} is not KEY=VALUE with KEY one of "
-                             f"{', '.join(SPEC_KEYS)}.")
-        options[key.strip()] = value.strip()
-    return board, options
-
-
 def start_error(board: str, exc, serial_port: str | None) -> str:
     """BrainFlow's error code as the sentence a wearer's operator can act on."""
     code = getattr(exc, "exit_code", None)

@@ -63,7 +63,9 @@ def cmd_synth(args) -> int:
 
 def brainflow_options(args) -> dict:
     """--serial-port, --file and --gain as a BrainFlow source's options (an error elsewhere)."""
-    if args.source.startswith("brainflow"):
+    from brave_sim.eeg.spec import SourceSpec
+
+    if SourceSpec.parse(args.source).kind == "brainflow":
         return {"serial_port": args.serial_port, "file": args.file, "gain": args.gain}
     if args.serial_port or args.file:
         raise BraveError("--serial-port and --file apply to brainflow sources only")
@@ -74,14 +76,16 @@ def cmd_stream(args) -> int:
     from brave_sim.clock import WallClock
     from brave_sim.eeg.lsl import LSLPublisher
     from brave_sim.eeg.sources import make_source
+    from brave_sim.eeg.spec import SourceSpec
 
     clock = WallClock()
+    spec = SourceSpec.parse(args.source)
     kw = brainflow_options(args)
-    if args.source.startswith("synthetic"):
+    if spec.kind == "synthetic":
         kw["artifacts"] = _artifact_config(args.artifacts, args.line_hz, None)
-    if args.source.startswith("replay"):
+    if spec.kind == "replay":
         kw["loop"] = True
-    src = make_source(args.source, clock, seed=args.seed, subject=args.subject, monitor=False, **kw)
+    src = make_source(spec, clock, seed=args.seed, subject=args.subject, monitor=False, **kw)
     pub = LSLPublisher(src.info, name=args.name, clock=clock)
     intent_driven = hasattr(src, "set_intent")
     classes = [c for c in CLASSES]

@@ -1,4 +1,4 @@
-"""One factory for every EEG source, from a short spec string (configuration, not code).
+"""One factory for every EEG source, from a spec (`brave_sim.eeg.spec`: configuration, not code).
 
 - `synthetic`: the simulated subject `subject` of the cohort drawn from `seed` (or kw `params`,
   a SubjectParams; kw `artifacts`: an ArtifactConfig or names such as "blink,emg")
@@ -15,10 +15,9 @@ from __future__ import annotations
 
 from brave_sim.eeg.artifacts import ArtifactConfig
 from brave_sim.eeg.quality import MonitoredSource
+from brave_sim.eeg.spec import SourceSpec
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS, CYTON_DAISY_SFREQ
-
-SPEC_KINDS = ("synthetic", "replay", "intent-replay", "lsl", "brainflow")
 
 
 def _artifacts(value) -> ArtifactConfig | None:
@@ -29,10 +28,12 @@ def _artifacts(value) -> ArtifactConfig | None:
     return ArtifactConfig.from_names(list(value)) if value else None
 
 
-def make_source(spec: str, clock, seed: int = 0, subject: int = 0, monitor: bool = True, **kw):
-    """Build the source a spec names (see the module text); `monitor=False` gives it bare."""
-    kind, _, arg = spec.partition(":")
-    kind = kind.strip().lower()
+def make_source(spec: "str | SourceSpec", clock, seed: int = 0, subject: int = 0, monitor: bool = True,
+                **kw):
+    """Build the source a spec (or its string) names (see the module text); `monitor=False`
+    gives it bare."""
+    spec = SourceSpec.parse(spec)
+    kind = spec.kind
     sfreq = float(kw.pop("sfreq", CYTON_DAISY_SFREQ))
     own_channels = "ch_names" in kw and kw["ch_names"] is None  # keep the file's channels
     target = tuple(kw.get("ch_names") or CYTON_DAISY_CHANNELS)
@@ -47,37 +48,30 @@ def make_source(spec: str, clock, seed: int = 0, subject: int = 0, monitor: bool
     elif kind == "replay":
         from brave_sim.eeg.replay import ReplaySource
 
-        if not arg:
-            raise BraveError("replay needs a file: replay:FILE")
-        src = ReplaySource(arg, clock, realtime=kw.pop("realtime", True), loop=kw.pop("loop", False),
+        src = ReplaySource(spec.files[0], clock, realtime=kw.pop("realtime", True), loop=kw.pop("loop", False),
                            ch_names=kw.pop("ch_names", CYTON_DAISY_CHANNELS), sfreq=sfreq)
     elif kind == "intent-replay":
         from brave_sim.eeg.replay import IntentReplaySource
 
-        files = [f for f in arg.split(",") if f]
-        if not files:
-            raise BraveError("intent-replay needs files: intent-replay:FILE[,FILE...]")
-        src = IntentReplaySource(files, clock, label_map=kw.pop("label_map", None),
+        src = IntentReplaySource(list(spec.files), clock, label_map=kw.pop("label_map", None),
                                  crossfade_s=kw.pop("crossfade_s", 0.25),
                                  ch_names=kw.pop("ch_names", CYTON_DAISY_CHANNELS), sfreq=sfreq,
                                  shuffle=kw.pop("shuffle", False), seed=seed)
     elif kind == "lsl":
         from brave_sim.eeg.lsl import LSLSource
 
-        src = LSLSource(arg or None, clock, stream_type=kw.pop("stream_type", "EEG"),
+        src = LSLSource(spec.stream, clock, stream_type=kw.pop("stream_type", "EEG"),
                         timeout=kw.pop("timeout", 5.0))
     elif kind == "brainflow":
-        from brave_sim.eeg.board import BrainFlowSource, parse_board_spec
+        from brave_sim.eeg.board import BrainFlowSource
 
-        arg, spec_kw = parse_board_spec(arg)
-        for key, value in spec_kw.items():
+        for key, value in spec.board_options.items():
             if kw.get(key) is None:
                 kw[key] = value
-        src = BrainFlowSource(arg or "cyton_daisy", clock, serial_port=kw.pop("serial_port", None),
+        src = BrainFlowSource(spec.board, clock, serial_port=kw.pop("serial_port", None),
                               file=kw.pop("file", None), gain=int(kw.pop("gain", 8)), sfreq=sfreq)
     else:
-        raise BraveError(f"unknown EEG source {spec!r}; use one of "
-                         "synthetic, replay:FILE, intent-replay:FILE[,FILE...], lsl:NAME, brainflow:BOARD")
+        raise BraveError("EEG source 'none' builds no source")
     unused = [k for k, v in kw.items() if v is not None]
     if unused:
         src.close()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from pathlib import Path
 
 from brave_sim.progress import Progress, add_quiet_flag
@@ -128,12 +127,13 @@ def _add_root(p) -> None:
 
 
 def cmd_new(args) -> int:
-    from brave_sim.session.flow import SessionOptions, probe_source
+    from brave_sim.session.flow import probe_source
+    from brave_sim.session.options import SessionOptions
 
     opts = SessionOptions(**_overrides(args))
     ch_names, sfreq = probe_source(args.source, opts.seed, opts.subject)
     folder = SessionFolder.create(args.name, source=args.source, ch_names=ch_names, sfreq=sfreq,
-                                  root=args.root, extra={"options": dataclasses.asdict(opts)})
+                                  root=args.root, extra={"options": opts.stored()})
     print(f"session {folder.name} in {folder.path}: {len(ch_names)} channels at {sfreq:g} Hz "
           f"({', '.join(ch_names[:4])}...); next: brave session check {folder.name}")
     return 0
@@ -166,7 +166,8 @@ def status_table(folder: SessionFolder) -> str:
 
 
 def cmd_resume(args) -> int:
-    from brave_sim.session.flow import SessionOptions, resume
+    from brave_sim.session.flow import resume
+    from brave_sim.session.options import SessionOptions
 
     folder = SessionFolder.open(args.name, args.root)
     with Progress(f"brave session resume {folder.name}", quiet=args.quiet) as progress:
@@ -176,7 +177,8 @@ def cmd_resume(args) -> int:
 
 
 def cmd_step(args) -> int:
-    from brave_sim.session.flow import SessionOptions, run_step
+    from brave_sim.session.flow import run_step
+    from brave_sim.session.options import SessionOptions
 
     folder = SessionFolder.open(args.name, args.root)
     opts = SessionOptions.of(folder, **_overrides(args))

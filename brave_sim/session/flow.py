@@ -9,71 +9,16 @@ its folder. A step that needs an earlier one says which command to run first.
 """
 from __future__ import annotations
 
-import dataclasses
 import shlex
-from dataclasses import dataclass
 from pathlib import Path
 
 from brave_sim.errors import BraveError
-from brave_sim.paths import MODELS, SCENARIOS
 from brave_sim.session.folder import STEPS, SessionFolder
+from brave_sim.session.options import SessionOptions
 
-#: the pretrained decoder a wearer's session adapts when its montage, rate and classes match
-COHORT_BUNDLE = MODELS / "eegmmidb_cohort"
 #: the classes cued when the session trains from scratch (the loop's three)
 SCRATCH_CLASSES = ("left", "right", "idle")
-DEFAULT_SCENARIO = SCENARIOS / "grasp_synthetic.toml"
 FLOW = STEPS + ("report",)
-
-
-@dataclass
-class SessionOptions:
-    """Everything a step needs besides the folder; stored at `new`, overridable per step."""
-
-    seed: int = 0
-    subject: int = 0                        # synthetic source: member of the cohort
-    check_seconds: float = 10.0
-    accept_no_go: bool = False              # the operator goes on after a no-go (recorded)
-    trials: int = 10                        # calibration cues per class
-    trial_s: float = 4.0
-    rest_s: float = 2.0
-    cues: str = "terminal"                  # web | terminal | none
-    cue_wait_s: float = 60.0                # web: seconds to wait for the wearer's page to open
-    lsl_markers: bool = True                # cues also as the LSL marker stream "brave-cues"
-    classes: str = ""                       # empty: the cohort's where it fits, else left,right,idle
-    cohort: str = ""                        # empty: models/eegmmidb_cohort; "none": no cohort
-    adapt: str = "recentre_meta"
-    train_options: str = ""                 # `brave train` options for training from scratch
-    operating_trials: int = 10
-    rest_false: float = 0.05
-    voice_words: str = ""                   # e.g. "marvin=grip,sheila=open"
-    voice_clips: str = ""                   # DIR/<word>/*.wav
-    mic: bool = False
-    takes: int = 5
-    scenario: str = ""                      # empty: scenarios/grasp_synthetic.toml
-    backend: str = "sim"                    # sim (the MuJoCo twin) | serial (the arm)
-    port: str = ""
-    run_seed: int = -1                      # -1: the scenario's seed
-    timeout_s: float = 0.0                  # 0: the scenario's task.timeout_s
-
-    @classmethod
-    def of(cls, folder: SessionFolder, **overrides) -> "SessionOptions":
-        """The options stored in the folder, with the non-None `overrides` on top."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        stored = {k: v for k, v in (folder.meta.get("options") or {}).items() if k in names}
-        stored.update({k: v for k, v in overrides.items() if v is not None and k in names})
-        return cls(**stored)
-
-    @property
-    def cohort_bundle(self) -> Path | None:
-        """The pretrained bundle to adapt (None: train from scratch)."""
-        if self.cohort.strip().lower() == "none":
-            return None
-        return Path(self.cohort) if self.cohort else COHORT_BUNDLE
-
-    @property
-    def scenario_file(self) -> Path:
-        return Path(self.scenario) if self.scenario else DEFAULT_SCENARIO
 
 
 # ---------------------------------------------------------------- helpers
@@ -110,8 +55,9 @@ def probe_source(spec: str, seed: int = 0, subject: int = 0):
     """Open the source briefly for its montage: (channel names, rate)."""
     from brave_sim.clock import SimClock, WallClock
     from brave_sim.eeg import make_source
+    from brave_sim.eeg.spec import SourceSpec
 
-    simulated = spec.strip().lower().startswith("synthetic")
+    simulated = SourceSpec.parse(spec).kind == "synthetic"
     source = make_source(spec, SimClock() if simulated else WallClock(), seed=seed, subject=subject)
     try:
         return list(source.info.ch_names), float(source.info.sfreq)
@@ -252,7 +198,7 @@ def train(folder: SessionFolder, opts: SessionOptions, log=print, progress=None)
             why = ("the session's classes are not the cohort's" if cohort is not None
                    else "--cohort none" if opts.cohort_bundle is None
                    else "the cohort bundle has another montage or rate")
-            train_bundle([raw], event_map, out, _train_settings(opts.train_options),
+            train_bundle([raw], event_map, out, _train_settings(opts.train_options or ""),
                          metadata={"data": data}, subjects=["wearer"], log=log,
                          progress=progress)
             how = f"trained from scratch ({why})"
@@ -343,7 +289,7 @@ def run(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
         overrides = {"eeg__source": spec, "eeg__subject": opts.subject, "eeg__cohort_seed": None,
                      "decoder__kind": "bundle", "decoder__bundle": str(bundle.resolve()),
                      "decoder__threshold": 0.0, "decoder__hysteresis": None}  # the bundle's own
-        if opts.timeout_s > 0:
+        if opts.timeout_s is not None:
             overrides["task__timeout_s"] = opts.timeout_s
         scenario = load_scenario(opts.scenario_file, overrides)
         profile = folder.output("enrol", "profile")
@@ -355,8 +301,8 @@ def run(folder: SessionFolder, opts: SessionOptions, log=print) -> dict:
         k = 1 + max((int(p.name) for p in runs.iterdir() if p.name.isdigit()), default=0)
         out = runs / str(k)
         try:
-            summary = run_episode(scenario, out, seed=None if opts.run_seed < 0 else opts.run_seed,
-                                  backend=opts.backend, port=opts.port or None)
+            summary = run_episode(scenario, out, seed=opts.run_seed,
+                                  backend=opts.backend, port=opts.port)
         except RunFailed as exc:
             raise BraveError(f"the run in {out} failed: {exc}") from exc
         keep = {key: summary.get(key) for key in ("success", "time_to_grasp_s",

@@ -201,13 +201,14 @@ def run_signal_check(source_spec: str, seconds: float, out_dir: Path | None, log
     """
     from brave_sim.clock import WallClock
     from brave_sim.eeg.sources import make_source
+    from brave_sim.eeg.spec import SourceSpec
 
     if not seconds >= MIN_SECONDS:
         raise BraveError(f"the signal check needs at least {MIN_SECONDS:g} s, not {seconds:g}")
     th = thresholds or Thresholds()
     clock = clock or WallClock()
     kw = dict(source_kw or {})
-    if source_spec.strip().lower().startswith("brainflow"):
+    if SourceSpec.parse(source_spec).kind == "brainflow":
         kw.setdefault("ch_names", None)  # a board's rows are its electrodes: check those
     gain = int(kw.get("gain") or 8)
     src = make_source(source_spec, clock, **kw)

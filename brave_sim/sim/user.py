@@ -19,9 +19,11 @@ hand. With K_a = 0 (imagery moves nothing) it does not imagine and does not reje
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+from brave_sim.config.user import UserConfig
 
 NAME = "simulated user (model)"
 
@@ -61,84 +63,21 @@ class Observation:
     velocities: np.ndarray | None = None
 
 
-@dataclass
-class UserSettings:
-    reaction_delay_s: float = 0.35
-    perception_noise_rad: float = 0.01
-    tolerance_rad: float = 0.03
-    nudge_zone_rad: float = 0.12
-    word_gap_s: float = 0.3
-    patience_s: float = 2.0
-    reject_wrong: bool = True
-    use_poses: bool = False
-    #: how fast the user expects a held intent to move the joint (rad/s); the loop sets it
-    #: to K_a x decision rate, what a user learns in calibration
+class UserSettings(UserConfig):
+    """The scenario's [user] section (`UserConfig`: its keys and defaults) plus what the loop
+    knows of the arm and the voice, set from the scenario's other sections (parts.make_user)."""
+
+    #: how fast the user expects a held intent to move the joint (rad/s): K_a x decision rate,
+    #: what a user learns in calibration
     drive_speed_rad_s: float = 0.45
-    #: how long the user expects the decoder to take to follow a change of intent
-    decoder_lag_s: float = 0.3
-    #: a phase is done once the joint stays within tolerance this long
-    dwell_s: float = 0.3
-    #: shortest burst of imagery the user plans (a window-based decoder needs ~1-1.5 s)
-    min_imagery_s: float = 0.0
-    #: after a word, wait this long past its end for it to take effect (recognition delay)
-    expect_latency_s: float = 0.4
-    #: before grasping, go back to a joint that drifted more than this many tolerances
-    recheck_factor: float = 1.5
-    #: after seeing the object held, keep closing this long (squeeze) before lifting
-    squeeze_s: float = 0.6
-    #: how long a word takes to say, when the voice channel does not tell
-    word_s: float = 0.6
-    #: say "no" once `reject_after` of the last `reject_memory` decisions seen were one wrong
-    #: movement (3 of 4, 0.2 s at 15 Hz: one stray step is not worth a word, a sustained
-    #: wrong action is)
-    reject_after: int = 3
-    reject_memory: int = 4
-    # ---- how a trained user plays the HITL law (all off by default: the basic user) ----
-    #: K_h as the user knows it from calibration (rad per nudge); the loop sets it
+    #: K_h as the user knows it from calibration (rad per nudge)
     nudge_step_rad: float = 0.0
     #: the step changes (the controller's step halving): judge it from what the arm shows, i.e.
     #: use the travel last SEEN after a lone nudge of that joint (K_h until one is seen), never
-    #: the controller's state; the loop sets it with control.nudge_halving
+    #: the controller's state; set with control.nudge_halving
     step_from_arm: bool = False
-    #: coarse travel by voice: nudge while a nudge brings the joint closer than it is, counting
-    #: the nudges already said but not yet seen; imagery only for the fine rest
-    coarse_by_voice: bool = False
-    #: nudge while at least this fraction of a step is left to travel
-    coarse_fraction: float = 0.75
-    #: say the next nudge before the last is seen landing (same way, a whole step left)
-    pipeline_nudges: bool = False
-    #: fine travel by imagery even inside the nudge zone (instead of nudges)
-    fine_by_imagery: bool = False
-    #: the words for a +1 and a -1 nudge (vocabulary: up/right = +1, down/left = -1); a trained
-    #: user picks the pair the recogniser hears best
-    nudge_plus: str = "up"
-    nudge_minus: str = "down"
-    #: end a planned burst of imagery this much early (the decoder's lag, learned in calibration)
-    anticipate_s: float = 0.0
-    #: after each mode switch look back at the joints already placed, and fix one that drifted
-    #: while the hand is still clear (before lowering the elbow onto the object)
-    recheck_on_switch: bool = False
-    #: call the grip pose in whatever mode is active (pose words act in any mode), skipping the
-    #: switch to fingers and back (only with use_poses)
-    pose_without_mode: bool = False
-    #: lifting with an empty hand this long: open it and go back to the reach
-    regrasp: bool = False
-    regrasp_after_s: float = 1.0
-    #: judge a joint placed only once its own last nudge could be seen landed (word end +
-    #: expected recognition delay + the servo's step time + reaction), not on a position seen
-    #: while that step was still on its way (the arm can pass through the target mid-step)
-    accept_after_landing: bool = False
-    #: say the next one-at-a-time nudge (fine travel; coarse pipelined nudges are unchanged)
-    #: only once the last one could be seen landed (the same time as accept_after_landing), not
-    #: once the word could have been heard: a position seen while the step is still on its way
-    #: is not where it stops
-    nudge_after_landing: bool = False
-    #: with fine_by_imagery: once the user has imagined this many planned bursts' worth of time
-    #: (tries x max(min_imagery_s, 1 s), summed over bursts, cut-short ones too) on one target
-    #: without the joint coming a tolerance closer, it travels to that target by voice
-    #: nudges (it learned in calibration how seldom its imagery moves the arm); 0: imagery always
-    imagery_tries: int = 0
-    extra: dict = field(default_factory=dict)
+    #: how long a word takes to say, when the voice channel does not tell (voice.word_s)
+    word_s: float = 0.6
 
 
 class SimulatedUser:

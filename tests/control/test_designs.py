@@ -6,7 +6,7 @@ from brave_sim.control import HITLController, JointLimits
 from brave_sim.control.designs import Discrete, Velocity, VoiceGated, lr_margin, make_design
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import Decision
-from brave_sim.scenario import ControlConfig
+from brave_sim.config import VoiceGatedControl
 from brave_sim.voice.vocabulary import DEFAULT as VOCAB
 
 LIMITS = JointLimits.default()
@@ -102,19 +102,19 @@ def test_a_continuous_action_moves_the_controller_by_ka_times_it():
 
 def test_voice_gated_without_a_margin_anywhere_is_one_sentence():
     with pytest.raises(BraveError, match="gate_margin"):
-        make_design(ControlConfig(design="voice_gated"), decoder=object())
-    cfg = ControlConfig(design="voice_gated", gate_margin=0.25)
+        make_design(VoiceGatedControl(), decoder=object())
+    cfg = VoiceGatedControl(gate_margin=0.25)
     assert make_design(cfg, decoder=object()).margin == 0.25
 
     class Bundle:  # a calibration trade-off: steps at rest per margin, at two leaks
         manifest = {"gate": {"tradeoff": [
             {"leak": 0.0, "margin": m, "rest_moves": r} for m, r in ((0.1, 0.5), (0.2, 0.2), (0.3, 0.08))
         ] + [{"leak": 0.85, "margin": m, "rest_moves": r} for m, r in ((0.1, 0.3), (0.2, 0.04))]}}
-    assert make_design(ControlConfig(design="voice_gated"), Bundle()).margin == 0.3  # budget 0.1
-    cfg = ControlConfig(design="voice_gated", gate_rest_budget=0.3, evidence_leak=0.85)
+    assert make_design(VoiceGatedControl(), Bundle()).margin == 0.3  # budget 0.1
+    cfg = VoiceGatedControl(gate_rest_budget=0.3, evidence_leak=0.85)
     assert make_design(cfg, Bundle()).margin == 0.1
     with pytest.raises(BraveError, match="evidence_leak"):
-        make_design(ControlConfig(design="voice_gated", evidence_leak=0.5), Bundle())
+        make_design(VoiceGatedControl(evidence_leak=0.5), Bundle())
 
 
 def test_the_gate_accumulates_evidence_and_restarts_it_when_it_opens():

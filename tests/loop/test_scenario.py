@@ -88,7 +88,7 @@ def test_bundle_decoder_without_eeg_is_refused(tmp_path):
 def test_bad_confusion_and_source(tmp_path):
     with pytest.raises(BraveError, match="decoder.*3x3"):
         load_scenario(write(tmp_path, "[decoder]\nconfusion = [[1, 0], [0, 1]]\n"))
-    with pytest.raises(BraveError, match="unknown source"):
+    with pytest.raises(BraveError, match="unknown EEG source"):
         load_scenario(write(tmp_path, '[eeg]\nsource = "telepathy"\n'))
 
 

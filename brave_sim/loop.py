@@ -106,7 +106,7 @@ class _Episode:
             self.parts.append(self.source)
         self.decoder = make_decoder(sc, self.rng_decoder)
         filt = make_filter(sc, self.source, self.decoder)
-        adapting = sc.decoder.kind == "bundle" and sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
+        adapting = sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
         self.voice = make_voice(sc, self.rng_voice, self.clock, self.seed)
         user = make_user(sc, plan, self.voice, self.rng_user)
         controller, smoother = make_controller(sc, limits, self.backend.read().positions)

@@ -179,9 +179,9 @@ def make_voice(scenario: Scenario, rng: np.random.Generator, clock: Clock | None
         return MeasuredVoiceChannel(rates, rng=rng)
     if cfg.input == "mic":
         live = _need("brave_sim.voice.live", "the live microphone channel")
-        return live.LiveVoiceChannel(clock, cfg.device, backend=cfg.options.get("backend"))
+        return live.LiveVoiceChannel(clock, cfg.device, backend=cfg.options.backend)
     mod = _need("brave_sim.voice.channel", "the speech voice channel")
-    options = dict(cfg.options)
+    options = cfg.options.given()
     options.setdefault("seed", seed)
     if cfg.profile:
         options.setdefault("profile", str(scenario.resolve(cfg.profile)))

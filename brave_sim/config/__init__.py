@@ -12,7 +12,7 @@ from brave_sim.config.decoder import (
 )
 from brave_sim.config.user import UserConfig
 from brave_sim.config.voice import (
-    VOICE_KINDS, MeasuredVoice, NoVoice, SimulatedVoice, SpeechVoice, VoiceConfig,
+    VOICE_KINDS, MeasuredVoice, NoVoice, SimulatedVoice, SpeechOptions, SpeechVoice, VoiceConfig,
 )
 
 #: the sections with kinds, by name
@@ -20,6 +20,6 @@ KINDS = {k.section: k for k in (DECODER_KINDS, VOICE_KINDS, CONTROL_KINDS)}
 
 __all__ = [
     "KINDS", "BundleDecoder", "ControlConfig", "DecoderConfig", "DiscreteControl", "MeasuredVoice",
-    "NoVoice", "SimulatedConfusionDecoder", "SimulatedTemporalDecoder", "SimulatedVoice", "SpeechVoice",
+    "NoVoice", "SimulatedConfusionDecoder", "SimulatedTemporalDecoder", "SimulatedVoice", "SpeechOptions", "SpeechVoice",
     "UserConfig", "VelocityControl", "VoiceConfig", "VoiceGatedControl",
 ]

@@ -63,13 +63,16 @@ class Kinds:
     def bad_key(self, table: dict) -> str:
         """Why no kind fits a table: its first invalid choosing key, as a sentence."""
         values = {key: table.get(key, default) for key, (_, default) in self.choosers.items()}
+        # the kind the valid choosing keys name (an invalid one read as its default)
+        valid = {key: values[key] if values[key] in allowed else default
+                 for key, (allowed, default) in self.choosers.items()}
+        model = self.models[self.tag_of(valid)]
         for key, (allowed, _) in self.choosers.items():
+            if key in table and key not in model.model_fields:
+                return self.foreign(key, model)  # e.g. model = ... given to kind = 'bundle'
             if values[key] not in allowed:
                 return (f"'{self.section}.{key}' is invalid: input should be "
                         + " or ".join(repr(a) for a in allowed))
-            model = self.models[self.tag_of(values)]
-            if key in table and key not in model.model_fields:
-                return self.foreign(key, model)
         return f"'{self.section}' fits no kind"
 
     def foreign(self, key: str, model: type[KindSection]) -> Optional[str]:

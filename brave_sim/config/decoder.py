@@ -7,7 +7,8 @@
   decoded label given the intent, fitted on a real decoder (brave_sim/sim/temporal_decoder.py);
 - `BundleDecoder` (kind = "bundle"): a trained decoder bundle run online (brave_sim/decode/online.py).
 
-`threshold` is every kind's: decisions below this confidence count as idle.
+`threshold` and `adapt` are every kind's: decisions below this confidence count as idle, and
+the HITL corrections go to the decoder's adapt() when it has one.
 """
 from __future__ import annotations
 
@@ -21,6 +22,9 @@ from brave_sim.config._kinds import KindSection, Kinds
 class _Decoder(KindSection):
     #: decisions below this confidence count as idle
     threshold: float = Field(0.0, ge=0, le=1)
+    #: pass each HITL confirmation / rejection with its EEG window to the decoder's adapt()
+    #: (a decoder without one does not adapt)
+    adapt: bool = False
 
 
 class SimulatedConfusionDecoder(_Decoder):
@@ -73,8 +77,6 @@ class BundleDecoder(_Decoder):
     #: filter the EEG as the bundle's manifest says (its training band and notch) instead of
     #: with eeg.band / eeg.notch
     bundle_filters: bool = True
-    #: pass each HITL confirmation / rejection with its EEG window to the decoder's adapt()
-    adapt: bool = False
     #: how the OnlineDecoder adapts when adapt = true
     adaptation: Literal["meta", "recentre", "session"] = "meta"
     #: evidence accumulation before the threshold: the class probabilities averaged over the

@@ -15,7 +15,7 @@ from typing import Literal, Optional, Union
 
 from pydantic import Field, model_validator
 
-from brave_sim.config._kinds import KindSection, Kinds
+from brave_sim.config._kinds import KindSection, Kinds, Section
 
 
 class _Voice(KindSection):
@@ -51,13 +51,35 @@ class MeasuredVoice(_Voice):
     hangover_ms: float = Field(300.0, ge=0, le=5000)
 
 
+class SpeechOptions(Section):
+    """`voice.options`: the SpeechVoiceChannel keyword arguments a scenario may set; an unset
+    one (None) keeps the channel's own default."""
+
+    #: the clip picker's seed; unset: the episode's seed
+    seed: Optional[int] = Field(None, ge=0)
+    #: where the simulated user's clips come from ("speech-commands" or "espeak")
+    clip_source: Optional[str] = None
+    #: the folder of the real clips (DIR/<word>/*.wav)
+    speech_dir: Optional[str] = None
+    #: recognition latencies round up to a multiple of this (seconds)
+    latency_quantum_s: Optional[float] = Field(None, gt=0, le=5)
+    #: every command this long after its utterance ends (seconds)
+    fixed_latency_s: Optional[float] = Field(None, ge=0, le=5)
+    #: the recogniser back-end (brave_sim/voice/backends.py); the only option read with input = "mic"
+    backend: Optional[str] = None
+
+    def given(self) -> dict:
+        """The options the scenario set, as keyword arguments."""
+        return self.model_dump(exclude_none=True)
+
+
 class SpeechVoice(_Voice):
     TAG = "speech"
     LABEL = "kind = 'speech'"
 
     kind: Literal["speech"] = "speech"
     #: keyword arguments passed to the real SpeechVoiceChannel
-    options: dict = Field(default_factory=dict)
+    options: SpeechOptions = SpeechOptions()
     #: a voice profile folder (brave voice-enroll) whose enrolled words the recogniser hears
     profile: Optional[str] = None
     #: what the recogniser hears, the simulated user's real "clips" or a live input device

@@ -22,8 +22,10 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from pydantic import Field
 
 from brave_sim.config.user import UserConfig
+from brave_sim.config.voice import SimulatedVoice
 
 NAME = "simulated user (model)"
 
@@ -67,6 +69,9 @@ class UserSettings(UserConfig):
     """The scenario's [user] section (`UserConfig`: its keys and defaults) plus what the loop
     knows of the arm and the voice, set from the scenario's other sections (parts.make_user)."""
 
+    #: as the scenario's, but 0 is a setting of the model (the same word again at once) that a
+    #: scenario file does not take
+    patience_s: float = Field(UserConfig.model_fields["patience_s"].default, ge=0, le=30)
     #: how fast the user expects a held intent to move the joint (rad/s): K_a x decision rate,
     #: what a user learns in calibration
     drive_speed_rad_s: float = 0.45
@@ -76,8 +81,9 @@ class UserSettings(UserConfig):
     #: use the travel last SEEN after a lone nudge of that joint (K_h until one is seen), never
     #: the controller's state; set with control.nudge_halving
     step_from_arm: bool = False
-    #: how long a word takes to say, when the voice channel does not tell (voice.word_s)
-    word_s: float = 0.6
+    #: how long a word takes to say, when the voice channel does not tell (voice.word_s, and
+    #: that key's default)
+    word_s: float = SimulatedVoice.model_fields["word_s"].default
 
 
 class SimulatedUser:

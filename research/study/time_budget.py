@@ -41,6 +41,15 @@ def _value(text: str):
     return {"true": True, "false": False}.get(text.lower(), text)
 
 
+def _flat_latency_s(sc) -> float:
+    """The recognition latency the budget charges per word: the simulated voice's
+    `latency_ms`; for the other kinds that model's default, as the figures were computed."""
+    from brave_sim.config import SimulatedVoice
+
+    voice = sc.voice if sc.voice.kind == "simulated" else SimulatedVoice()
+    return voice.latency_ms / 1000.0
+
+
 def breakdown(events: list[dict], summary: dict, word_s: float, latency_s: float,
               cup_shift_m: float | None) -> dict:
     from brave_sim.study.trajectory import phase_windows
@@ -143,7 +152,7 @@ def main() -> int:
                                       eeg__subject=subject, record__arm_events_hz=20.0, **overrides)
                 events = read_events(Path(tmp) / "events.jsonl")
             sc = scenario.with_overrides(**overrides) if overrides else scenario
-            row = breakdown(events, summary, sc.voice.word_s, sc.voice.latency_ms / 1000.0,
+            row = breakdown(events, summary, sc.voice.word_s, _flat_latency_s(sc),
                             shifts[-1] if shifts else None)
             row.update(seed=a.base_seed + seed, subject=subject)
             rows.append(row)

@@ -116,7 +116,8 @@ def test_bundle_filters_follow_the_manifest():
     class Bundle:
         manifest = {"filters": {"band": [8.0, 30.0], "notch": 50.0, "order": 4}}
 
-    scenario = load_scenario(SMOKE)
+    scenario = load_scenario(SMOKE).with_overrides(eeg__source="synthetic", decoder__kind="bundle",
+                                                   decoder__bundle="stand-in")
     assert loop.filter_settings(scenario, Bundle()) == {"band": (8.0, 30.0), "notch": 50.0, "order": 4}
     plain = scenario.with_overrides(decoder__bundle_filters=False)
     assert loop.filter_settings(plain, Bundle())["band"] == (0.5, 45.0)

@@ -204,7 +204,7 @@ def test_listen_reopens_the_device_when_the_server_comes_back(tmp_path, clips):
 def test_mic_input_needs_the_speech_channel():
     from brave_sim.scenario import scenario_from_dict
 
-    with pytest.raises(BraveError, match="input = 'mic' needs kind = 'speech'"):
+    with pytest.raises(BraveError, match="'voice.input' belongs to voice kind = 'speech', not to kind = 'simulated'"):
         scenario_from_dict({"name": "x", "voice": {"kind": "simulated", "input": "mic"}}, "test")
     live = scenario_from_dict({"name": "x", "voice": {"kind": "speech", "input": "mic", "device": 3}}, "test")
     assert live.voice.device == 3

@@ -92,7 +92,7 @@ class _Episode:
     def _setup(self) -> None:
         """Build every part the scenario names, then the stages of the tick around them."""
         sc = self.sc
-        live_eeg = sc.eeg.source.split(":", 1)[0] in ("lsl", "brainflow")
+        live_eeg = sc.eeg.spec.live
         live_voice = sc.voice.kind == "speech" and sc.voice.input == "mic"
         live = self.backend_kind == "serial" or live_eeg or live_voice
         self.clock: Clock = WallClock() if live else SimClock()

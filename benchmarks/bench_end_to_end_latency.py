@@ -8,7 +8,7 @@ Prints figures; not a test. What runs (docs/latency.md has the definitions and t
 
 - another process: `brave stream --source replay:FILE` (the project's streamer) plays a real
   16-channel 125 Hz EEGMMIDB recording as an LSL outlet, in real time;
-- this process, pinned to one core, one tick of brave_sim/loop.py with the real stage objects:
+- this process, pinned to one core, one tick of brave_sim/loop/episode.py with the real stage objects:
   LSLSource (quality-monitored) -> StreamingFilter (the bundle's band and notch) ->
   OnlineDecoder (the bundle's ONNX member in onnxruntime + its tangent-space member) ->
   DecisionStage -> ControlStage (HITL law, ruckig) -> ArmStage -> SerialBackend (SET_TARGETS,
@@ -94,15 +94,15 @@ def _stats(ms) -> str:
 
 def _run(args, sim, name: str) -> tuple[list[dict], list[tuple[float, float]], float]:
     """The loop's stages on the live parts for `args.seconds`; one record per tick."""
-    from brave_sim.backends.stage import ArmStage
     from brave_sim.clock import Every, WallClock
     from brave_sim.control.designs import make_design
-    from brave_sim.control.stage import ControlStage
-    from brave_sim.decision import DecisionStage
     from brave_sim.eeg.lsl import LSLSource
-    from brave_sim.eeg.pipeline import EEGPipeline
-    from brave_sim.parts import (joint_limits_for, make_backend, make_controller, make_decoder,
-                                 make_eeg_source, make_filter)
+    from brave_sim.loop.arm_stage import ArmStage
+    from brave_sim.loop.control_stage import ControlStage
+    from brave_sim.loop.decision_stage import DecisionStage
+    from brave_sim.loop.eeg_stage import EEGStage
+    from brave_sim.loop.parts import (joint_limits_for, make_backend, make_controller, make_decoder,
+                                      make_eeg_source, make_filter)
     from brave_sim.paths import SCENARIOS
     from brave_sim.record import EventLog
     from brave_sim.scenario import load_scenario
@@ -122,8 +122,8 @@ def _run(args, sim, name: str) -> tuple[list[dict], list[tuple[float, float]], f
     controller, smoother = make_controller(sc, limits, backend.read().positions)
     events = EventLog(None)
     design = make_design(sc.control, decoder, events, "latency benchmark")
-    eeg_in = EEGPipeline(source, filt, decoder, events)
-    decisions = DecisionStage(decoder, eeg_in, events, threshold=sc.decoder.threshold, design=design)
+    eeg_in = EEGStage(source, filt, events)
+    decisions = DecisionStage(decoder, events, threshold=sc.decoder.threshold, design=design)
     control = ControlStage(controller, smoother, events, design=design)
     arm = ArmStage(backend, events)
     due = Every(1.0 / sc.control.decision_rate_hz, skip_missed=True)
@@ -162,13 +162,14 @@ def _run(args, sim, name: str) -> tuple[list[dict], list[tuple[float, float]], f
             before_targets, twin = controller.targets.copy(), _clone_smoother(smoother)
             n_pulls = len(pulls)
             rec["read0"] = _now()
-            eeg_in.read(t)
+            eeg = eeg_in.read(t)
             rec["pull"] = pulls[-1][0] if len(pulls) > n_pulls else None
             rec["sample_t"] = newest[-1] if newest else None
-            rec["filter"], rec["push"] = t_filter.span, t_push.span
+            rec["filter"] = t_filter.span
             t0 = _now()
-            decision = decisions.decide(t, "idle", control.mode)
-            rec["decide"] = (t0, _now())
+            decision = decisions.decide(t, eeg, "idle", control.mode)  # pushes the chunk first
+            rec["push"] = t_push.span
+            rec["decide"] = (t_push.span[1], _now())
             if decision is not None:
                 t0 = _now()
                 control.step(decision, "idle")

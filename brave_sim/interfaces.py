@@ -1,5 +1,10 @@
 """The few types every part of the loop agrees on, so the parts can be built and swapped apart.
 
+Data types (Chunk, Decision, Command, ArmState) and the protocols a stage holds its part to
+(EEGSource, Decoder, VoiceChannel, ...). A capability only some parts have (a decoder that
+adapts, a channel with a live device) is its own small protocol, checked once when the stage is
+built, so no stage probes its part with hasattr.
+
 Conventions (see docs/DESIGN.md): EEG in microvolts (float32) from source to decoder, angles in
 radians, time in seconds taken from a `Clock`.
 """
@@ -83,6 +88,35 @@ class Decision:
     latency_s: float = 0.0          # compute time of this decision
 
 
+@runtime_checkable
+class Decoder(Protocol):
+    """What the decision stage asks of a decoder (a bundle's OnlineDecoder or a decoder model):
+    take every filtered chunk, and give a decision at `t` (None: no full window yet)."""
+
+    def push(self, chunk: Chunk) -> None: ...
+
+    def decide(self, t: float) -> Decision | None: ...
+
+
+@runtime_checkable
+class IntentObserver(Protocol):
+    """A decoder model that decides from the user's true intent (a model, not from EEG)."""
+
+    def observe_intent(self, label: str, t: float) -> None: ...
+
+
+@runtime_checkable
+class Adaptable(Protocol):
+    """A decoder that learns online from a corrected window of `window` samples, given as it
+    left the filter (`ica_matrix` cleans it as the decoder's own buffer is cleaned).
+    `accepted=False` is the partial label "not `label`"."""
+
+    window: int
+    ica_matrix: np.ndarray
+
+    def adapt(self, window: np.ndarray, label: str, accepted: bool = True) -> bool: ...
+
+
 # ---------------------------------------------------------------- voice
 @dataclass(frozen=True)
 class Command:
@@ -97,6 +131,49 @@ class Command:
     latency_s: float = 0.0
 
 
+@runtime_checkable
+class VoiceChannel(Protocol):
+    """Where the user's words go (`say`, by the simulated user) and come back recognised
+    (`poll`, by the voice stage): the speech channel or a voice model."""
+
+    def say(self, word: str, t: float) -> float:
+        """Speak `word` at `t`; returns when the utterance ends."""
+
+    def poll(self, t: float) -> list[Command]:
+        """The commands recognised by `t` and not returned before."""
+
+    def close(self) -> None: ...
+
+
+@runtime_checkable
+class DeviceEvents(Protocol):
+    """A channel on a live input device, reporting its level and faults as event dicts."""
+
+    def events(self) -> list[dict]: ...
+
+
+# ---------------------------------------------------------------- the HITL law's answers
+@dataclass(frozen=True)
+class Answer:
+    """What the HITL law did on a heard word (a mode switch, a stop, a nudge...): `event` is
+    its line in the event log, `event["event"]` its kind."""
+
+    event: dict
+
+    @property
+    def kind(self) -> str:
+        return self.event["event"]
+
+
+@dataclass(frozen=True)
+class Correction(Answer):
+    """A "yes" (`accepted`) or "no" on the decoded label `decoded`: what an adapting decoder
+    learns from."""
+
+    decoded: str = ""
+    accepted: bool = True
+
+
 # ---------------------------------------------------------------- arm
 @dataclass
 class ArmState:
@@ -107,3 +184,17 @@ class ArmState:
     velocities: np.ndarray
     ok: bool = True
     flags: dict = field(default_factory=dict)
+
+
+@runtime_checkable
+class LinkEvents(Protocol):
+    """A back-end on a link (serial) that reports disconnects, NACKs and watchdog trips."""
+
+    def pop_events(self) -> list[dict]: ...
+
+
+@runtime_checkable
+class GraspJudge(Protocol):
+    """A back-end that sees the object (the twin) and judges the grasp itself."""
+
+    def task_status(self) -> dict: ...

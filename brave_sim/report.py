@@ -63,9 +63,9 @@ def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_
                     voice_name: str, user_name: str, user_phase, eeg, decisions, voice, control, task,
                     events, sim_time: float, error: str | None, wall_s: float, setup_s: float,
                     loop_cpu_s: float | None) -> dict:
-    """What summary.json holds for one episode, from the loop's parts (brave_sim.loop).
+    """What summary.json holds for one episode, from the loop's parts (brave_sim.loop.episode).
 
-    The one place an episode's summary is written: `eeg` an EEGPipeline, `decisions` a
+    The one place an episode's summary is written: `eeg` an EEGStage, `decisions` a
     DecisionStage, `voice` a VoiceStage, `control` a ControlStage, `task` a TaskStage,
     `events` the EventLog; `backend` the arm back-end (its `stats()` becomes `arm_link`)."""
     sc, dec, controller = scenario, decisions, control.controller

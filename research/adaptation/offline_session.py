@@ -9,7 +9,7 @@ each decision after its 0.35 s reaction delay, says "no" when 3 of the last 4 de
 were one wrong movement, optionally "yes" when 3 of the last 4 were one right movement, once
 per action; words take 0.6 s + 0.3 s gap, are recognised 95% of the time after 300 ms) judges
 the decoder's own output; HITLController applies Algorithm 1 and counts the study's cumulative
-accuracy (brave_sim.loop.hitl_accuracy). The decoder never sees the intent: only the heard
+accuracy (brave_sim.report.hitl_accuracy). The decoder never sees the intent: only the heard
 "yes" / "no" reach OnlineDecoder.adapt, with the window of the judged decision.
 
     nice -n 10 .venv/bin/python -m research.adaptation.offline_session --subjects 0-9 --minutes 5
@@ -134,7 +134,7 @@ def run_session(base, filtered, intents, adaptation, confirm, seed, sfreq=125.0,
                 ka=0.03, session_options=None, run_windows=1):
     from brave_sim.control import HITLController, JointLimits
     from brave_sim.interfaces import Chunk, Command
-    from brave_sim.loop import hitl_accuracy
+    from brave_sim.report import hitl_accuracy
 
     dec = copy.copy(base)
     dec.adaptation = adaptation

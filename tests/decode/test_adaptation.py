@@ -82,7 +82,7 @@ def test_meta_rule_reads_a_rejection_as_not_this_class(fitted_tiny):
 
 
 def test_state_is_per_episode(make, tiny_bundle):
-    from brave_sim import loop
+    from brave_sim.loop import parts
 
     X, y = _mirrored_session()
     loaded = make("session", warmup=5)
@@ -97,9 +97,9 @@ def test_state_is_per_episode(make, tiny_bundle):
     first.reset()
     assert first.session.n_labels == 0 and first.session.W is None
     # the loop's own copy of a cached bundle decoder starts clean each episode
-    a = loop._fresh_decoder(OnlineDecoder, tiny_bundle, {"adaptation": "session"})
+    a = parts._fresh_decoder(OnlineDecoder, tiny_bundle, {"adaptation": "session"})
     a.session.add(np.full(3, 1 / 3), np.zeros(16), "left", True)
-    b = loop._fresh_decoder(OnlineDecoder, tiny_bundle, {"adaptation": "session"})
+    b = parts._fresh_decoder(OnlineDecoder, tiny_bundle, {"adaptation": "session"})
     assert b.session is not a.session and b.session.n_labels == 0
 
 

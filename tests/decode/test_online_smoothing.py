@@ -98,7 +98,7 @@ def test_bad_smoothing_options_are_refused():
 
 
 def test_the_scenario_key_reaches_the_decoder(tiny_bundle):
-    from brave_sim.loop import make_decoder
+    from brave_sim.loop.parts import make_decoder
     from brave_sim.scenario import Scenario
 
     base = Scenario.model_validate({"eeg": {"source": "synthetic"},

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from brave_sim import loop
+from brave_sim.loop import episode
 from brave_sim.backends import protocol as p
 from brave_sim.backends.firmware_sim import FirmwareSim
 from brave_sim.backends.mujoco_backend import MujocoBackend
@@ -30,7 +30,7 @@ SMOKE = SCENARIOS / "ci_smoke.toml"
 def with_shadow(monkeypatch):
     """The loop's serial back-end with a shadow twin of the same scene; records every command."""
     made, streams = [], {"sim": [], "serial": []}
-    factory = loop.make_backend
+    factory = episode.make_backend
 
     def make_backend(kind, scenario, seed, port=None, clock=None):
         if kind == "serial":
@@ -53,7 +53,7 @@ def with_shadow(monkeypatch):
         streams["serial"].append(np.array(targets, float))
         return serial_command(self, targets)
 
-    monkeypatch.setattr(loop, "make_backend", make_backend)
+    monkeypatch.setattr(episode, "make_backend", make_backend)
     monkeypatch.setattr(MujocoBackend, "command", record_sim)
     monkeypatch.setattr(SerialBackend, "command", record_serial)
     return made, streams, made_observe
@@ -121,7 +121,7 @@ def test_line_faults_are_counted_in_summary_json(mega, monkeypatch, tmp_path):
 
     monkeypatch.setattr(SerialBackend, "command", faulty_command)
     scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=2.0)
-    loop.run_episode(scenario, tmp_path, seed=2, backend="serial", port=mega.port)
+    episode.run_episode(scenario, tmp_path, seed=2, backend="serial", port=mega.port)
     link = json.loads((tmp_path / "summary.json").read_text())["arm_link"]
     assert sent[0] > 20
     assert link["fw_framing_errors"] >= 2 and link["fw_crc_errors"] >= 1 and link["fw_out_of_range"] >= 1
@@ -135,7 +135,7 @@ def test_unplugged_mid_run_the_loop_carries_on_and_reconnects(with_shadow, tmp_p
     scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=6.0)
     result = {}
     run = threading.Thread(target=lambda: result.update(
-        summary=loop.run_episode(scenario, None, seed=1, backend="serial", port=str(link))))
+        summary=episode.run_episode(scenario, None, seed=1, backend="serial", port=str(link))))
     try:
         run.start()
         deadline = time.monotonic() + 60
@@ -159,8 +159,8 @@ def test_sim_and_serial_backends_receive_the_same_target_stream(mega, with_shado
     observe[0] = "shadow"                       # the user watches the twin: a deterministic path
     monkeypatch.setattr(loop, "WallClock", SimClock)  # and the run keeps simulated time
     scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=6.0)
-    loop.run_episode(scenario, None, seed=3, backend="sim")
-    loop.run_episode(scenario, None, seed=3, backend="serial", port=mega.port)
+    episode.run_episode(scenario, None, seed=3, backend="sim")
+    episode.run_episode(scenario, None, seed=3, backend="serial", port=mega.port)
     sim, serial = np.array(streams["sim"]), np.array(streams["serial"])
     assert len(sim) == len(serial) > 500
     assert np.array_equal(sim, serial)

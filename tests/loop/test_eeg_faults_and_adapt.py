@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("brave_sim.backends.mujoco_backend")
 
-from brave_sim import loop  # noqa: E402
+from brave_sim.loop import episode, parts  # noqa: E402
 from brave_sim.interfaces import Chunk  # noqa: E402
 from brave_sim.loop import run_episode  # noqa: E402
 from brave_sim.paths import SCENARIOS  # noqa: E402
@@ -44,7 +44,7 @@ def stalling_source(monkeypatch):
         bare = make_source("synthetic", clock=clock, seed=seed, monitor=False)
         return MonitoredSource(_Stalling(bare, clock), clock)
 
-    monkeypatch.setattr(loop, "make_eeg_source", make)
+    monkeypatch.setattr(episode, "make_eeg_source", make)
 
 
 def test_stalled_stream_is_logged_counted_and_holds_the_arm(tmp_path, stalling_source):
@@ -73,6 +73,7 @@ class _Adapting:
 
     def __init__(self, inner):
         self.inner, self.calls, self.window = inner, [], 150
+        self.ica_matrix = np.eye(16)
 
     def push(self, chunk):
         self.inner.push(chunk)
@@ -83,20 +84,20 @@ class _Adapting:
     def decide(self, t):
         return self.inner.decide(t)
 
-    def adapt(self, window, label):
-        self.calls.append((np.asarray(window).shape, label))
+    def adapt(self, window, label, accepted=True):
+        self.calls.append((np.asarray(window).shape, label, accepted))
         return True
 
 
 def test_corrections_reach_the_decoders_adapt(monkeypatch):
     made = {}
-    real = loop.make_decoder
+    real = episode.make_decoder
 
     def make(scenario, rng):
         made["decoder"] = _Adapting(real(scenario, rng))
         return made["decoder"]
 
-    monkeypatch.setattr(loop, "make_decoder", make)
+    monkeypatch.setattr(episode, "make_decoder", make)
     # a poor decoder model makes the simulated user say "no"
     scenario = load_scenario(SMOKE).with_overrides(eeg__source="synthetic", task__timeout_s=20.0,
                                                    decoder__confusion=[[0.5, 0.45, 0.05], [0.45, 0.5, 0.05],
@@ -106,8 +107,9 @@ def test_corrections_reach_the_decoders_adapt(monkeypatch):
     calls = made["decoder"].calls
     assert summary["rejections"] >= 1
     assert summary["adaptations"] == len(calls) >= 1
-    assert all(shape == (16, 150) for shape, _ in calls)
-    assert {label for _, label in calls} <= {"left", "right"}
+    assert all(shape == (16, 150) for shape, _, _ in calls)
+    assert {label for _, label, _ in calls} <= {"left", "right"}
+    assert False in {accepted for _, _, accepted in calls}  # a "no" reaches adapt as a partial label
     off = run_episode(scenario.with_overrides(decoder__adapt=False), None, seed=3)
     assert off["adaptations"] == 0
 
@@ -117,9 +119,9 @@ def test_bundle_filters_follow_the_manifest():
         manifest = {"filters": {"band": [8.0, 30.0], "notch": 50.0, "order": 4}}
 
     scenario = load_scenario(SMOKE)
-    assert loop.filter_settings(scenario, Bundle()) == {"band": (8.0, 30.0), "notch": 50.0, "order": 4}
+    assert parts.filter_settings(scenario, Bundle()) == {"band": (8.0, 30.0), "notch": 50.0, "order": 4}
     plain = scenario.with_overrides(decoder__bundle_filters=False)
-    assert loop.filter_settings(plain, Bundle())["band"] == (0.5, 45.0)
+    assert parts.filter_settings(plain, Bundle())["band"] == (0.5, 45.0)
 
 
 def test_a_bundle_is_loaded_once_and_each_episode_starts_fresh():
@@ -133,8 +135,8 @@ def test_a_bundle_is_loaded_once_and_each_episode_starts_fresh():
         eeg__source="synthetic", decoder__kind="bundle", decoder__bundle=str(bundle.resolve()),
         decoder__adapt=True, task__timeout_s=3.0)
     first = run_episode(scenario, None, seed=4)
-    cached = list(loop._BUNDLE_CACHE.values())
+    cached = list(parts._BUNDLE_CACHE.values())
     second = run_episode(scenario, None, seed=4)
-    assert list(loop._BUNDLE_CACHE.values()) == cached and len(cached) == 1
+    assert list(parts._BUNDLE_CACHE.values()) == cached and len(cached) == 1
     assert comparable(first) == comparable(second)
     assert first["decisions"] > 10

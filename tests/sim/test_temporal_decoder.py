@@ -108,7 +108,7 @@ def _scenario(tmp_path, decoder: str):
 
 
 def test_scenario_keys_of_the_temporal_model_are_checked(tmp_path):
-    from brave_sim.parts import make_decoder
+    from brave_sim.loop.parts import make_decoder
 
     from brave_sim.study.cli import decoder_label
 

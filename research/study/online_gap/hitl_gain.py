@@ -2,7 +2,7 @@
 
 The loop counts, per decision, whether what the arm finally did matches what the user wanted
 (`accuracy_with_hitl`: rejected actions cancelled as a whole, vetoes, nudges; see
-brave_sim.loop.hitl_accuracy) and whether the decoded label matched the intent
+brave_sim.report.hitl_accuracy) and whether the decoded label matched the intent
 (`online_accuracy`). Pooled over decisions, per gain pair, with a bootstrap 95% CI over episodes.
 Cells with K_a = 0 are left out: the arm executes no decoded action there, so "with HITL" would
 count the zero gain, not a correction.

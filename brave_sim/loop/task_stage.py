@@ -7,6 +7,7 @@ plan being done. The episode ends on success + linger, failure, or the timeout.
 """
 from __future__ import annotations
 
+from brave_sim.interfaces import GraspJudge
 from brave_sim.record import jsonable
 from brave_sim.sim.user import Observation
 
@@ -20,10 +21,12 @@ class TaskStage:
         self.intent = "idle"  # what the user imagines now
         self.time_to_grasp: float | None = None
         self.status: dict = {}
+        self._judge = isinstance(backend, GraspJudge)  # the twin sees the object
+        self._physics = getattr(backend, "physics", None)
 
     def user_turn(self, t: float, state, decision, mode: str, stopped: bool) -> str:
         """The user observes the arm and acts; returns the intent it imagines from now on."""
-        physics = getattr(self.backend, "physics", None)
+        physics = self._physics
         grasped = bool(physics.object_grasped()) if physics is not None else False
         self.user.observe(Observation(t, state.positions.copy(), mode, stopped, grasped,
                                       decision.label if decision is not None else "idle",
@@ -39,7 +42,7 @@ class TaskStage:
 
     def over(self, t: float) -> bool:
         """Judge the task at `t`; True once the episode should end."""
-        if hasattr(self.backend, "task_status"):
+        if self._judge:
             status = self.backend.task_status()
         else:  # a real arm cannot see the object: the user's plan being done is the outcome
             status = {"success": self.user.done, "failed": False,

@@ -3,13 +3,15 @@
 Decisions step the controller, a heard word is handled with the smoother's position as the
 "hold" pose, and each tick the controller's targets go through ruckig into one smooth joint
 command. `intents` pairs every stepped decision with what the user wanted, for the summary's
-HITL accuracy.
+HITL accuracy. A heard word's answer is typed: a `Correction` for a "yes"/"no" (what the
+decision stage learns from), an `Answer` for every other change, None for no change.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from brave_sim.control.hitl import MODES
+from brave_sim.interfaces import Answer, Correction
 
 
 class ControlStage:
@@ -37,19 +39,24 @@ class ControlStage:
         self.controller.step(decision)
         self.intents.append(intent)
 
-    def handle(self, command, t: float) -> dict | None:
+    def handle(self, command, t: float) -> Answer | None:
         """The law's answer to a word (mode switch, stop, nudge, correction...), or None."""
         answer = self.controller.handle(command, hold=self.smoother.position)
         if self.design is not None:
             self.design.hear(command, t)
-        return None if answer is None else dict(answer, t=t)
+        if answer is None:
+            return None
+        event = dict(answer, t=t)
+        if event["event"] == "correction":
+            return Correction(event, decoded=event["decoded"], accepted=bool(event["accepted"]))
+        return Answer(event)
 
-    def log(self, answer: dict | None, command) -> None:
+    def log(self, answer: Answer | None, command, t: float) -> None:
         if answer is None:
             return
-        self.events.log(answer)
+        self.events.log(answer.event)
         if self.recorder is not None:
-            self.recorder.text(answer["t"], "control/events", f"{answer['event']}: {command.word}")
+            self.recorder.text(t, "control/events", f"{answer.kind}: {command.word}")
 
     def command(self) -> tuple[np.ndarray, np.ndarray]:
         """The controller's targets and ruckig's next smoothed positions toward them."""

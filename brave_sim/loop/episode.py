@@ -1,20 +1,5 @@
-"""The closed loop: one tick wires EEG -> decoder -> HITL law -> ruckig -> arm -> user.
-
-    eeg_in.read ─▶ decoder.push ─(15 Hz)─▶ decisions.decide ─▶ control.step ─┐
-    voice_in.poll ─▶ control.handle ──────────────────────────────────────────┤
-    task.user_turn (intent, words) ◀─ arm.read ◀─ arm.command ◀─ control.command (ruckig)
-    recording.after_move, arm.check, task.over
-
-Each stage lives with the part it drives: eeg_in brave_sim.eeg.pipeline (source, quality,
-filter, adaptation buffer), decisions brave_sim.decision, voice_in brave_sim.voice.stage,
-control brave_sim.control.stage (HITL law + ruckig), arm brave_sim.backends.stage (fault
-tolerance, making safe), task brave_sim.sim.task_stage (the user model, the grasp's outcome),
-recording brave_sim.record.EpisodeRecording; the summary is brave_sim.report.episode_summary.
-A Clock drives it: SimClock (as fast as the machine goes, repeatable for a seed) unless a
-live part (serial arm, LSL or BrainFlow EEG) needs wall time. Every part is picked by the
-scenario through a small factory (brave_sim.parts); parts built by others are imported lazily,
-and a missing one is a BraveError. `run_episode` holds no global state, so a sweep can call it
-repeatedly.
+"""One episode: `run_episode` builds the parts a scenario names, runs the tick until the task
+ends, and writes the summary. The tick is the diagram of brave_sim.loop, one stage call each.
 """
 from __future__ import annotations
 
@@ -24,24 +9,23 @@ from typing import Callable
 
 import numpy as np
 
-from brave_sim.backends.stage import FAULT_TOLERANCE_S, ArmStage  # noqa: F401 - re-exported
 from brave_sim.clock import Clock, Every, SimClock, WallClock
 from brave_sim.control.designs import make_design
-from brave_sim.control.stage import ControlStage
-from brave_sim.decision import DecisionStage
-from brave_sim.eeg.pipeline import EEGPipeline
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import Decision
-from brave_sim.parts import (_BUNDLE_CACHE, _fresh_decoder, _need, filter_settings,  # noqa: F401 - re-exported
-                             decoder_name, grasp_plan_for, joint_limits_for, make_backend, make_controller,
-                             make_decoder, make_eeg_source, make_filter, make_frames, make_recorder,
-                             make_user, make_voice)
+from brave_sim.loop.arm_stage import ArmStage
+from brave_sim.loop.control_stage import ControlStage
+from brave_sim.loop.decision_stage import DecisionStage
+from brave_sim.loop.eeg_stage import EEGStage
+from brave_sim.loop.parts import (decoder_name, grasp_plan_for, joint_limits_for, make_backend, make_controller,
+                                  make_decoder, make_eeg_source, make_filter, make_frames, make_recorder,
+                                  make_user, make_voice)
+from brave_sim.loop.task_stage import TaskStage
+from brave_sim.loop.voice_stage import VoiceStage
 from brave_sim.record import EpisodeRecording, EventLog
-from brave_sim.report import episode_summary, hitl_accuracy, nudge_summary, write_summary  # noqa: F401
+from brave_sim.report import episode_summary, write_summary
 from brave_sim.scenario import Scenario, check_files
-from brave_sim.sim.task_stage import TaskStage
 from brave_sim.sim.user import NAME as USER_NAME
-from brave_sim.voice.stage import VoiceStage
 
 
 class RunFailed(BraveError):
@@ -106,7 +90,6 @@ class _Episode:
             self.parts.append(self.source)
         self.decoder = make_decoder(sc, self.rng_decoder)
         filt = make_filter(sc, self.source, self.decoder)
-        adapting = sc.decoder.adapt and hasattr(self.decoder, "adapt") and self.source is not None
         self.voice = make_voice(sc, self.rng_voice, self.clock, self.seed)
         user = make_user(sc, plan, self.voice, self.rng_user)
         controller, smoother = make_controller(sc, limits, self.backend.read().positions)
@@ -115,10 +98,12 @@ class _Episode:
 
         ev, rec = self.events, self.recorder
         self.design = make_design(sc.control, self.decoder, ev, f"scenario {sc.name!r}")
-        self.eeg_in = EEGPipeline(self.source, filt, self.decoder, ev, rec, sc.record.eeg, adapting)
-        self.decisions = DecisionStage(self.decoder, self.eeg_in, ev, rec, adapting=adapting,
+        self.eeg_in = EEGStage(self.source, filt, ev, rec, sc.record.eeg)
+        info = self.source.info if self.source is not None else None
+        self.decisions = DecisionStage(self.decoder, ev, rec, adapting=sc.decoder.adapt and info is not None,
                                        simulated=sc.decoder.kind == "simulated", threshold=sc.decoder.threshold,
-                                       design=self.design)
+                                       design=self.design, n_channels=len(info.ch_names) if info else 0,
+                                       sfreq=info.sfreq if info else 0.0)
         self.voice_in = VoiceStage(self.voice, ev, rec)
         self.control = ControlStage(controller, smoother, ev, rec, self.design)
         self.arm = ArmStage(self.backend, ev)
@@ -189,14 +174,14 @@ class _Episode:
         for command in self.voice_in.poll(t):  # a word: the HITL law answers it at once
             answer = self.control.handle(command, t)
             self.voice_in.log(command, t)
-            self.control.log(answer, command)
-            self.decisions.learn_from(answer, t)  # a "yes"/"no" labels the judged decision's window
+            self.control.log(answer, command, t)
+            self.decisions.learn_from(answer, t)  # a Correction labels the judged decision's window
         if self.decisions_due.due(t):
-            self.eeg_in.read(t)  # every sample since the last decision, as one chunk
+            eeg = self.eeg_in.read(t)  # every sample since the last decision: filtered, with its faults
             intent = self.task.user_turn(t, self.state, self.decision, self.control.mode, self.control.stopped)
             self.decisions.observe_intent(intent, t)  # the simulated decoder decides from it (a model)
             self.eeg_in.follow_intent(intent)  # a synthetic source imagines it (a model)
-            self.decision = self.decisions.decide(t, intent, self.control.mode)
+            self.decision = self.decisions.decide(t, eeg, intent, self.control.mode)
             if self.decision is not None:
                 self.control.step(self.decision, intent)
         self.recording.follow_mode(t, self.control.mode, self.control.stopped, self.control.mode_index)
@@ -249,7 +234,7 @@ class _Episode:
                 pass
         self.parts.clear()
         voice = getattr(self, "voice", None)
-        if voice is not None and hasattr(voice, "close"):
+        if voice is not None:
             voice.close()
         if self.backend is not None:
             try:

@@ -7,6 +7,8 @@ fault means no words until the device is back, while the rest of the loop goes o
 """
 from __future__ import annotations
 
+from brave_sim.interfaces import Command, DeviceEvents
+
 
 class VoiceStage:
     """Polls the voice channel and logs what it heard."""
@@ -15,13 +17,13 @@ class VoiceStage:
         self.channel, self.events, self.recorder = channel, events, recorder
         self.commands = 0  # words heard, for the summary
         self.faults = 0  # live input device faults, for the summary
+        self._device = channel is not None and isinstance(channel, DeviceEvents)
 
-    def poll(self, t: float) -> list:
+    def poll(self, t: float) -> list[Command]:
         if self.channel is None:
             return []
-        device_events = getattr(self.channel, "events", None)
-        if callable(device_events):
-            for event in device_events():
+        if self._device:
+            for event in self.channel.events():
                 self._device_event(event)
         return self.channel.poll(t)
 
@@ -35,7 +37,7 @@ class VoiceStage:
             else:
                 self.recorder.text(event["t"], "voice/device", event.get("message", event["event"]))
 
-    def log(self, command, t: float) -> None:
+    def log(self, command: Command, t: float) -> None:
         self.commands += 1
         self.events.log({"event": "voice", "t": t, "kind": command.kind, "value": command.value,
                          "word": command.word, "confidence": round(command.confidence, 3)})
@@ -46,3 +48,9 @@ class Mute:
 
     def say(self, word: str, t: float) -> float:
         return t
+
+    def poll(self, t: float) -> list[Command]:
+        return []
+
+    def close(self) -> None:
+        pass

@@ -1,8 +1,8 @@
 """The parts a scenario names, built by small factories: arm, EEG source and filter, decoder, voice.
 
 Parts built by others are imported lazily, and a missing one is a BraveError naming it, so a
-build without (say) MuJoCo still runs the scenarios that do not need it. brave_sim.loop wires
-what these return into one tick.
+build without (say) MuJoCo still runs the scenarios that do not need it. brave_sim.loop.episode
+wires what these return into one tick.
 """
 from __future__ import annotations
 
@@ -227,7 +227,7 @@ def grasp_plan_for(backend, scenario: Scenario, seed: int) -> tuple[dict, object
 def make_user(scenario: Scenario, plan: dict, voice, rng: np.random.Generator):
     """The simulated user (a model) aiming for `plan`, speaking into `voice` (None: nowhere)."""
     from brave_sim.sim.user import SimulatedUser, UserSettings
-    from brave_sim.voice.stage import Mute
+    from brave_sim.loop.voice_stage import Mute
 
     sc = scenario
     return SimulatedUser(plan, voice if voice is not None else Mute(),

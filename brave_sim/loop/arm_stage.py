@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from brave_sim.interfaces import LinkEvents
 from brave_sim.record import jsonable
 
 #: How long the arm may report `ok=False` before the run counts as failed (s).
@@ -19,13 +20,10 @@ class ArmStage:
 
     def __init__(self, backend, events):
         self.backend, self.events = backend, events
-        self._link_events = hasattr(backend, "pop_events")
+        self._link_events = isinstance(backend, LinkEvents)
         self._fault_since: float | None = None
-
-    @property
-    def physics(self):
-        """The twin's physics (the serial arm's shadow twin's), or None."""
-        return getattr(self.backend, "physics", None)
+        #: the twin's physics (the serial arm's shadow twin's), or None
+        self.physics = getattr(backend, "physics", None)
 
     def command(self, positions: np.ndarray, dt: float) -> None:
         self.backend.command(positions)

@@ -201,8 +201,8 @@ def _voice_rates(eval_file: str, durations_file: str | None, hangover_s: float, 
 def joint_limits_for(backend) -> JointLimits:
     """Ranges and servo speeds of the arm behind `backend` (the twin's, else the defaults)."""
     limits = JointLimits.default()
-    physics = getattr(backend, "physics", None)
-    if physics is not None and hasattr(physics, "ctrl_ranges"):
+    physics = getattr(backend, "physics", None)  # an ArmPhysics (the twin's, a shadow's) or None
+    if physics is not None:
         ranges = np.asarray(physics.ctrl_ranges(), float)
         limits = limits.with_ranges(ranges[:, 0], ranges[:, 1])
     try:

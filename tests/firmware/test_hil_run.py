@@ -157,7 +157,7 @@ def test_unplugged_mid_run_the_loop_carries_on_and_reconnects(with_shadow, tmp_p
 def test_sim_and_serial_backends_receive_the_same_target_stream(mega, with_shadow, monkeypatch):
     made, streams, observe = with_shadow
     observe[0] = "shadow"                       # the user watches the twin: a deterministic path
-    monkeypatch.setattr(loop, "WallClock", SimClock)  # and the run keeps simulated time
+    monkeypatch.setattr(episode, "WallClock", SimClock)  # and the run keeps simulated time
     scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=6.0)
     episode.run_episode(scenario, None, seed=3, backend="sim")
     episode.run_episode(scenario, None, seed=3, backend="serial", port=mega.port)

@@ -10,7 +10,8 @@ Each episode is forced to run the full 60 s (linger). Prints medians over seeds 
 - cpu: simulated s / CPU s of this process in the loop (`loop_cpu_s`), which is what one
   core gives when the machine is not shared (on a loaded machine wall time also counts the time other processes hold the core).
 
-Both leave out the episode's set-up (`setup_s`: building the twin, loading the bundle). Pinned
+Then the ratio of each loop's wall factor to the physics alone at the scenario's physics_dt
+(one line per configuration). Both leave out the episode's set-up (`setup_s`: building the twin, loading the bundle). Pinned
 to one core, numpy / torch on one thread, after one warm-up episode (imports and first-call
 costs are paid once per process, not per episode). Not a test.
 Usage: .venv/bin/python benchmarks/bench_loop.py [--seeds 3] [--rerun] [--bundle PATH]
@@ -142,6 +143,7 @@ def main() -> None:
     print(f"60 s episodes, physics_dt {demo.task.physics_dt * 1000:g} ms, control period "
           f"{demo.control.control_period_s * 1000:g} ms, {args.seeds} seed(s), one core "
           f"[goal >= 30x]; rerun={'on' if args.rerun else 'off'}")
+    medians = {}
     for label, scenario in configs:
         wall, cpu, lat50, lat99, outcome = [], [], [], [], []
         for seed in range(args.seeds):
@@ -156,11 +158,18 @@ def main() -> None:
               f"cpu {statistics.median(cpu):.1f}x (min {min(cpu):.1f}x); decision latency "
               f"p50 {statistics.median(lat50):.3f} ms, p99 {statistics.median(lat99):.3f} ms; "
               f"grasps {' '.join(outcome)}")
+        medians[label] = statistics.median(wall)
     _eeg_parts(bundle.resolve() if (bundle / "manifest.json").exists() else None)
+    alone = {}
     for dt in sorted({demo.task.physics_dt, 0.002}, reverse=True):
         wall, cpu = _physics_alone(dt)
+        alone[dt] = wall
         print(f"physics alone at {dt * 1000:g} ms (MujocoBackend command/advance/read, no loop): "
               f"wall {wall:.1f}x, cpu {cpu:.1f}x")
+    physics = alone[demo.task.physics_dt]
+    for label, wall in medians.items():
+        print(f"ratio to physics alone ({label.split(':')[0]}): {wall / physics:.2f} "
+              f"({wall:.1f}x / {physics:.1f}x) [goal for the real pipeline >= 0.5]")
     print(f"load average now: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
 
 

@@ -32,7 +32,9 @@ class JointLimits:
             raise ValueError("JointLimits: every lower bound must be below its upper bound")
 
     def clip(self, positions: np.ndarray) -> np.ndarray:
-        return np.clip(positions, self.lower, self.upper)
+        """`np.clip(positions, lower, upper)` (the same values, NaN kept; without clip's
+        per-call dispatch, as this runs every tick)."""
+        return np.minimum(np.maximum(positions, self.lower), self.upper)
 
     @classmethod
     def default(cls) -> "JointLimits":

@@ -33,7 +33,7 @@ class TrajectorySmoother:
         self._inp.max_velocity = limits.max_velocity.tolist()
         self._inp.max_acceleration = limits.max_acceleration.tolist()
         self._inp.max_jerk = limits.max_jerk.tolist()
-        self._last_target = start
+        self._last_goal = start.tolist()
         self._at_rest = False
         self.jerk = np.zeros(n)
 
@@ -51,10 +51,10 @@ class TrajectorySmoother:
 
     def update(self, targets: np.ndarray) -> np.ndarray:
         """Advance one control period toward `targets`; returns the new smoothed positions."""
-        goal = self.limits.clip(np.asarray(targets, float))
-        if not np.array_equal(goal, self._last_target):
-            self._inp.target_position = goal.tolist()
-            self._last_target = goal
+        goal = self.limits.clip(np.asarray(targets, float)).tolist()
+        if goal != self._last_goal:
+            self._inp.target_position = goal
+            self._last_goal = goal
             self._at_rest = False
         elif self._at_rest:  # arrived and the goal stands: ruckig would return the same state
             self.jerk = np.zeros(len(JOINTS))
@@ -77,5 +77,5 @@ class TrajectorySmoother:
         self._inp.current_velocity = [0.0] * n
         self._inp.current_acceleration = [0.0] * n
         self._inp.target_position = start
-        self._last_target = np.asarray(start)
+        self._last_goal = list(start)
         self._at_rest = False

@@ -149,15 +149,19 @@ class OnlineDecoder:
         data = np.asarray(chunk.data, dtype=np.float64)
         if data.size == 0:
             return
-        bad = bool(chunk.faults) or not np.all(np.isfinite(data))
-        data = np.nan_to_num(data, nan=0.0, posinf=0.0, neginf=0.0)
+        finite = bool(np.isfinite(data).all())
+        bad = bool(chunk.faults) or not finite
+        if not finite:
+            data = np.nan_to_num(data, nan=0.0, posinf=0.0, neginf=0.0)
         cleaned = (self.ica_matrix @ data).astype(np.float32)
         n = cleaned.shape[1]
         if n >= self.window:
             self._buffer[:] = cleaned[:, -self.window:]
-        else:
-            self._buffer = np.roll(self._buffer, -n, axis=1)
-            self._buffer[:, -n:] = cleaned
+        else:  # a new buffer (as np.roll made): a window handed out earlier keeps its samples
+            shifted = np.empty_like(self._buffer)
+            shifted[:, :-n] = self._buffer[:, n:]
+            shifted[:, -n:] = cleaned
+            self._buffer = shifted
         self._filled = min(self.window, self._filled + n)
         self._new_samples += n
         self._clean_run = 0 if bad else self._clean_run + n

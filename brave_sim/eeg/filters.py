@@ -9,6 +9,11 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
+try:  # the C routine behind signal.sosfilt; called directly, the per-chunk checks are paid once
+    from scipy.signal._sosfilt import _sosfilt
+except ImportError:  # pragma: no cover - another scipy layout: the public function
+    _sosfilt = None
+
 
 def design_sos(sfreq: float, band=(0.5, 45.0), order: int = 6, notch: float | None = 50.0,
                notch_q: float = 30.0) -> np.ndarray:
@@ -50,7 +55,13 @@ class StreamingFilter:
         self.reset()
 
     def reset(self) -> None:
-        self._zi = np.zeros((self.sos.shape[0], self.n_channels, 2))
+        # the state as sosfilt's C routine keeps it: (n_channels, n_sections, 2), C order
+        self._state = np.zeros((self.n_channels, self.sos.shape[0], 2))
+
+    @property
+    def _zi(self) -> np.ndarray:
+        """The state as `signal.sosfilt(..., axis=1, zi=)` takes it: (n_sections, n_channels, 2)."""
+        return np.moveaxis(self._state, 1, 0)
 
     def process(self, data: np.ndarray) -> np.ndarray:
         x = np.asarray(data, dtype=np.float64)
@@ -58,9 +69,14 @@ class StreamingFilter:
             raise ValueError(f"expected ({self.n_channels}, n) samples, got {x.shape}")
         if x.shape[1] == 0:
             return x.copy()
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             x = np.where(np.isfinite(x), x, 0.0)
-        y, self._zi = signal.sosfilt(self.sos, x, axis=1, zi=self._zi)
+        if _sosfilt is None:
+            y, zi = signal.sosfilt(self.sos, x, axis=1, zi=self._zi)
+            self._state = np.ascontiguousarray(np.moveaxis(zi, 0, 1))
+            return y
+        y = np.array(x, np.float64, order="C")  # filtered in place, as sosfilt does on its copy
+        _sosfilt(self.sos, y, self._state)  # same routine, sections and state: the same floats
         return y
 
     def frequency_response(self, freqs) -> np.ndarray:

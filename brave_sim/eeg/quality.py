@@ -14,6 +14,7 @@ gets `startup_s` before it counts as stalled.
 """
 from __future__ import annotations
 
+import bisect
 import logging
 from collections import Counter, deque
 
@@ -72,6 +73,7 @@ class QualityMonitor:
         self._active: set[str] = set()
         self._last_ts: float | None = None
         self._diffs: deque = deque(maxlen=250)
+        self._sorted_diffs: list[float] = []
         self._flat_run = np.zeros(len(self.ch_names), int)
         self._last_sample = np.full(len(self.ch_names), np.nan)
         self._bad_until: float | None = None
@@ -83,13 +85,22 @@ class QualityMonitor:
         self._nominal_rate = float(info.sfreq)
 
     def _measured_rate(self, ts: np.ndarray) -> float | None:
+        """1 / the median of the last 250 sample intervals (None: fewer than 25 yet). The
+        intervals are also kept sorted, so the median is read, not recomputed, per chunk."""
+        diffs, ordered = self._diffs, self._sorted_diffs
         if ts.size:
             prev = [] if self._last_ts is None else [self._last_ts]
             d = np.diff(np.concatenate([prev, ts]))
-            self._diffs.extend(d[d > 0])
-        if len(self._diffs) < 25:
+            for value in d[d > 0].tolist():
+                if len(diffs) == diffs.maxlen:
+                    del ordered[bisect.bisect_left(ordered, diffs[0])]
+                diffs.append(value)
+                bisect.insort(ordered, value)
+        n = len(ordered)
+        if n < 25:
             return None
-        return 1.0 / float(np.median(self._diffs))
+        median = ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2  # as np.median
+        return 1.0 / median
 
     def check(self, chunk: Chunk, now: float | None = None) -> Chunk:
         faults = dict(chunk.faults)

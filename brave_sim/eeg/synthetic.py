@@ -20,6 +20,11 @@ import mne
 import numpy as np
 from scipy import signal
 
+try:  # the C routine behind signal.lfilter (see _lfilter)
+    from scipy.signal._sigtools import _linear_filter
+except ImportError:  # pragma: no cover
+    _linear_filter = None
+
 from brave_sim.eeg._intent import IntentTimeline
 from brave_sim.eeg.artifacts import ArtifactConfig, ArtifactGenerator
 from brave_sim.eeg.channels import make_info
@@ -127,6 +132,14 @@ def _band_sos(freq: float, half_width: float, sfreq: float) -> np.ndarray:
     return _unit_rms_sos(signal.butter(2, [lo, hi], "bandpass", fs=sfreq, output="sos"))
 
 
+def _lfilter(b: np.ndarray, a: np.ndarray, x: np.ndarray, zi: np.ndarray):
+    """`signal.lfilter(b, a, x, axis=1, zi=zi)` for float arrays b, a (len(a) > 1) and zi of
+    the right shape: the C routine it calls, without its per-call checks (the same floats)."""
+    if _linear_filter is None:  # pragma: no cover - another scipy layout
+        return signal.lfilter(b, a, x, axis=1, zi=zi)
+    return _linear_filter(b, a, np.asarray(x), 1, zi)
+
+
 class _Envelope:
     """ERD and rebound of the hemispheres (one row each): a delayed first-order approach to the
     imagery drive and an alpha-function rebound triggered by each release of it (linear filters,
@@ -136,11 +149,11 @@ class _Envelope:
                  rows: int = 1):
         self._delay = np.zeros((rows, max(int(round(latency_s * sfreq)), 0)))
         a = math.exp(-1.0 / (tau_s * sfreq))
-        self._erd_ba = ([1 - a], [1.0, -a])
+        self._erd_ba = (np.atleast_1d([1 - a]), np.atleast_1d([1.0, -a]))
         self._erd_zi = np.zeros((rows, 1))
         r = math.exp(-1.0 / (rebound_tau_s * sfreq))
         c = math.e / (rebound_tau_s * sfreq)      # unit release -> rebound peaking at 1
-        self._rb_ba = ([0.0, c * r], [1.0, -2 * r, r * r])
+        self._rb_ba = (np.atleast_1d([0.0, c * r]), np.atleast_1d([1.0, -2 * r, r * r]))
         self._rb_zi = np.zeros((rows, 2))
         self._last = np.zeros((rows, 1))
 
@@ -152,11 +165,11 @@ class _Envelope:
             delayed, self._delay = joined[:, :n], joined[:, n:]
         else:
             delayed = drive
-        erd, self._erd_zi = signal.lfilter(*self._erd_ba, delayed, axis=1, zi=self._erd_zi)
+        erd, self._erd_zi = _lfilter(*self._erd_ba, delayed, self._erd_zi)
         release = np.maximum(0.0, -np.diff(np.concatenate([self._last, erd], 1), axis=1))
         if n:
             self._last = erd[:, -1:].copy()
-        rebound, self._rb_zi = signal.lfilter(*self._rb_ba, release, axis=1, zi=self._rb_zi)
+        rebound, self._rb_zi = _lfilter(*self._rb_ba, release, self._rb_zi)
         return erd, rebound
 
 

@@ -184,7 +184,8 @@ class _Episode:
             self.decision = self.decisions.decide(t, eeg, intent, self.control.mode)
             if self.decision is not None:
                 self.control.step(self.decision, intent)
-        self.recording.follow_mode(t, self.control.mode, self.control.stopped, self.control.mode_index)
+        if self.recording.recorder is not None:  # the mode on the rerun timeline
+            self.recording.follow_mode(t, self.control.mode, self.control.stopped, self.control.mode_index)
         targets, smoothed = self.control.command()
         self.arm.command(smoothed, dt)
         if self.clock.realtime:

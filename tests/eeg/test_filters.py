@@ -50,3 +50,21 @@ def test_is_a_sixth_order_butterworth():
     f = StreamingFilter(125, 1, notch=None)
     z, p, k = signal.sos2zpk(f.sos)
     assert len(p) == 12  # 6 poles per band edge (scipy's order convention)
+
+
+def test_every_chunk_is_bit_identical_to_scipy_sosfilt_with_carried_zi():
+    """The filter calls sosfilt's C routine with its state kept in that routine's layout: each
+    chunk's output and the state must equal the public sosfilt's exactly (the reference episodes
+    depend on it), NaN chunks and empty chunks included."""
+    rng = np.random.default_rng(3)
+    filt = StreamingFilter(125.0, 16)
+    zi = np.zeros((filt.sos.shape[0], 16, 2))
+    for k in range(200):
+        x = (rng.normal(size=(16, int(rng.integers(0, 20)))) * 30).astype(np.float32)
+        if k == 40 and x.size:
+            x[3, 0] = np.nan
+        y = filt.process(x)
+        if x.shape[1]:
+            want, zi = signal.sosfilt(filt.sos, np.nan_to_num(x.astype(float), nan=0.0), axis=1, zi=zi)
+            assert y.dtype == want.dtype and np.array_equal(y, want)
+    assert np.array_equal(filt._zi, zi)

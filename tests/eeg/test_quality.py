@@ -143,3 +143,24 @@ def test_explicit_subject_params():
     clock = SimClock()
     src = make_source("synthetic", clock, params=SubjectParams(subject_id=7, mu_uv=2.0))
     assert src.subject.subject_id == 7
+
+
+def test_measured_rate_is_the_median_of_the_last_intervals():
+    """The sorted window the monitor keeps gives np.median's value exactly, evictions included."""
+    from brave_sim.eeg.quality import QualityMonitor
+
+    rng = np.random.default_rng(1)
+    mon = QualityMonitor()
+    t, seen = 0.0, []
+    for n in rng.integers(0, 12, 80):
+        ts = t + np.cumsum(rng.uniform(0.004, 0.012, n))
+        if n:
+            prev = [] if mon._last_ts is None else [mon._last_ts]
+            d = np.diff(np.concatenate([prev, ts]))
+            seen.extend(d[d > 0])
+            t = float(ts[-1])
+        rate = mon._measured_rate(ts)
+        mon._last_ts = t if n else mon._last_ts
+        window = seen[-250:]
+        assert rate == (None if len(window) < 25 else 1.0 / float(np.median(window)))
+    assert len(seen) > 250  # the window was full and evicted

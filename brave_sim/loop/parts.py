@@ -1,8 +1,8 @@
 """The parts a scenario names, built by small factories: arm, EEG source and filter, decoder, voice.
 
 Parts built by others are imported lazily, and a missing one is a BraveError naming it, so a
-build without (say) MuJoCo still runs the scenarios that do not need it. brave_sim.loop wires
-what these return into one tick.
+build without (say) MuJoCo still runs the scenarios that do not need it. brave_sim.loop.episode
+wires what these return into one tick.
 """
 from __future__ import annotations
 
@@ -201,8 +201,8 @@ def _voice_rates(eval_file: str, durations_file: str | None, hangover_s: float, 
 def joint_limits_for(backend) -> JointLimits:
     """Ranges and servo speeds of the arm behind `backend` (the twin's, else the defaults)."""
     limits = JointLimits.default()
-    physics = getattr(backend, "physics", None)
-    if physics is not None and hasattr(physics, "ctrl_ranges"):
+    physics = getattr(backend, "physics", None)  # an ArmPhysics (the twin's, a shadow's) or None
+    if physics is not None:
         ranges = np.asarray(physics.ctrl_ranges(), float)
         limits = limits.with_ranges(ranges[:, 0], ranges[:, 1])
     try:
@@ -227,7 +227,7 @@ def grasp_plan_for(backend, scenario: Scenario, seed: int) -> tuple[dict, object
 def make_user(scenario: Scenario, plan: dict, voice, rng: np.random.Generator):
     """The simulated user (a model) aiming for `plan`, speaking into `voice` (None: nowhere)."""
     from brave_sim.sim.user import SimulatedUser, UserSettings
-    from brave_sim.voice.stage import Mute
+    from brave_sim.loop.voice_stage import Mute
 
     sc = scenario
     return SimulatedUser(plan, voice if voice is not None else Mute(),

@@ -1,6 +1,6 @@
 """Speed of the MuJoCo twin: raw physics steps/s, and the realtime factor of a 60 s episode.
 
-The episode is the scripted grasp (brave_sim.sim.scripted) followed by holding the object
+The episode is the scripted grasp (research.twin.scripted) followed by holding the object
 until t = 60 s, driven through MujocoBackend at the control loop's 15 Hz tick with a read()
 every tick: the physics share of a `brave run`. Times are CPU seconds of this process
 (time.process_time), so other jobs on a shared machine inflate them less than wall time.
@@ -12,13 +12,16 @@ from __future__ import annotations
 import argparse
 import copy
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import mujoco
 
 from brave_sim.backends.mujoco_backend import MujocoBackend
 from brave_sim.sim import load_physics
-from brave_sim.sim.scripted import STAGES, run_scripted_grasp
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # research/
+from research.twin.scripted import STAGES, run_scripted_grasp  # noqa: E402
 
 TICK = 1 / 15
 EPISODE_S = 60.0

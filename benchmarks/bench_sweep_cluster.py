@@ -1,7 +1,7 @@
 """Sweep throughput on a real Ray cluster: serial, then a cluster of 1 and of 2 nodes (1 CPU each).
 
 Each cluster is started the way users start one (`ray start --head`, then `ray start
---address=HEAD` for the second node; brave_sim.study.local_cluster: private temp dir, ports and
+--address=HEAD` for the second node; tests.helpers.local_cluster: private temp dir, ports and
 token), and this process joins it as `brave sweep --ray-address` does (start_ray, check_nodes,
 run_ray). Real episodes of scenarios/sweep_ci.toml (MuJoCo twin, simulated decoder and voice).
 Cluster start-up and one warm-up episode per node are timed apart from the episodes. Both nodes
@@ -25,7 +25,8 @@ os.environ.update(RAY_AUTH_MODE="token", RAY_AUTH_TOKEN=secrets.token_hex(32))
 
 from bench_sweep import REPO, serial_baseline, timed  # noqa: E402
 
-from brave_sim.study.local_cluster import LocalCluster  # noqa: E402
+sys.path.insert(0, str(REPO))  # the test helpers' cluster
+from tests.helpers.local_cluster import LocalCluster  # noqa: E402
 from brave_sim.study.runner import run_ray, start_ray  # noqa: E402
 
 

@@ -13,16 +13,12 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 ENTRY = "brave_sim.cli"
 
 #: Modules not reached from `brave`, each with why it must live in brave_sim all the same.
-UNREACHED_OK = {
-    "brave_sim.study.local_cluster": "a Ray cluster started as users start one, for the cluster "
-                                     "tests and benchmarks/bench_sweep_cluster.py alike",
-}
+UNREACHED_OK: dict[str, str] = {}
 
 
 def module_name(path: Path, root: Path = REPO) -> str:
@@ -195,7 +191,6 @@ def test_the_checker_finds_a_circle_through_function_imports_and_lazy_exports(tm
 
 
 # ------------------------------------------------------------------ brave_sim itself
-@pytest.mark.xfail(strict=False, reason="issue 21 merge pending")
 def test_no_import_circle_in_brave_sim():
     graph = import_graph()
     found = circles(graph)
@@ -204,7 +199,6 @@ def test_no_import_circle_in_brave_sim():
         for c in found)
 
 
-@pytest.mark.xfail(strict=False, reason="issue 21 merge pending")
 def test_every_module_is_reached_from_the_brave_command():
     graph = import_graph()
     seen = reached(graph)

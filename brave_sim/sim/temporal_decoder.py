@@ -1,5 +1,5 @@
 """A MODEL of a decoder's temporal behaviour (not a decoder): a semi-Markov model of the decoded
-label given the user's intent, fitted on a real decoder's decisions (brave_sim.sim.temporal_fit).
+label given the user's intent, fitted on a real decoder's decisions (research.study.temporal_fit).
 
 The confusion model (decoder_model.py) draws every decision independently; a real decoder
 does not: it needs a second or two of imagery before it follows, then holds a movement for runs

@@ -78,7 +78,7 @@ def check(fit: dict, sequences, replicates: int, seed: int) -> dict:
 
 def main(argv=None) -> int:
     from brave_sim.sim.temporal_decoder import knob_curve, quality_for_accuracy, reference_accuracy
-    from brave_sim.sim.temporal_fit import fit
+    from research.study.temporal_fit import fit
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--streams", type=Path, default=Path("runs/curve/streams"))

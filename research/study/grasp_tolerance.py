@@ -7,7 +7,7 @@ trained user learns as 'close enough' (user.tolerance_rad).
 import numpy as np
 from brave_sim.backends.mujoco_backend import MujocoBackend
 from brave_sim.sim.kinematics import grasp_plan, plan_targets
-from brave_sim.sim.scripted import STAGES
+from research.twin.scripted import STAGES
 res = {}
 for db in (0.0, 0.03, 0.05, 0.07, 0.1):
     for de in (0.0, 0.03, -0.03, 0.05, -0.05):

@@ -9,7 +9,7 @@ from brave_sim.interfaces import FINGERS
 from brave_sim.sim import grasp, grasp_plan, plan_targets
 from brave_sim.sim.kinematics import FIRM_GRIP
 
-from brave_sim.sim.scripted import run_scripted_grasp as scripted_grasp
+from research.twin.scripted import run_scripted_grasp as scripted_grasp
 
 
 @pytest.mark.parametrize("object", ["cup", "box"])

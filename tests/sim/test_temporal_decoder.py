@@ -12,7 +12,7 @@ from brave_sim.scenario import load_scenario
 from brave_sim.sim.temporal_decoder import (TemporalDecoderModel, TemporalParams, load_fit,
                                             quality_for_accuracy, reference_accuracy, simulate,
                                             statistics)
-from brave_sim.sim.temporal_fit import count, fit
+from research.study.temporal_fit import count, fit
 
 ROOT = Path(__file__).resolve().parents[2]
 LABELS = ROOT / "docs/results/study/decoder_model_fit/labels.json"

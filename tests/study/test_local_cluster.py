@@ -10,9 +10,9 @@ import textwrap
 
 import pytest
 
-from brave_sim.study.local_cluster import (NODE_PORTS, WORKER_PORTS_PER_NODE, LocalCluster,
+from tests.helpers.local_cluster import (NODE_PORTS, WORKER_PORTS_PER_NODE, LocalCluster,
                                            RayStartFailed, ray_binary, ray_client_installed)
-from brave_sim.study.ports import ephemeral_range
+from tests.helpers.ports import ephemeral_range
 
 PORT_FLAGS = ("--port", "--dashboard-port", "--ray-client-server-port", "--node-manager-port", "--object-manager-port",
               "--metrics-export-port", "--dashboard-agent-listen-port",

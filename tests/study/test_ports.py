@@ -7,7 +7,7 @@ import textwrap
 
 import pytest
 
-from brave_sim.study.ports import (CHUNK, EPHEMERAL_DEFAULT, NoFreePorts, PortAllocator,
+from tests.helpers.ports import (CHUNK, EPHEMERAL_DEFAULT, NoFreePorts, PortAllocator,
                                    ephemeral_range, port_is_free)
 
 ONE_CHUNK = {"low": 20000, "high": 20000 + CHUNK - 1}
@@ -64,7 +64,7 @@ def test_a_block_runs_out_with_one_clear_error(tmp_path):
 def test_a_block_held_by_another_process_is_not_handed_out(tmp_path):
     holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
         import sys
-        from brave_sim.study.ports import PortAllocator
+        from tests.helpers.ports import PortAllocator
         a = PortAllocator({CHUNK}, lock_dir={str(tmp_path)!r}, low={ONE_CHUNK['low']}, high={ONE_CHUNK['high']})
         print(a.first, flush=True)
         sys.stdin.read()

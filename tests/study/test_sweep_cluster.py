@@ -1,7 +1,7 @@
 """`brave sweep --ray-address` on a Ray cluster started the way users start one.
 
 A head (`ray start --head`) and a second node (`ray start --address=HEAD`) on this machine, one
-CPU each, with their own ports and a private temp dir (brave_sim.study.local_cluster), so no
+CPU each, with their own ports and a private temp dir (tests.helpers.local_cluster), so no
 other Ray on the machine is joined or disturbed; both are stopped at the end, even on failure.
 The sweep runs as a `brave sweep` subprocess from a folder outside the repo, so the nodes must
 import the project themselves (Ray puts the driver's working folder on its workers' path).
@@ -17,7 +17,7 @@ import pytest
 
 import brave_sim
 from brave_sim.cli import main
-from brave_sim.study.local_cluster import LocalCluster, free_port
+from tests.helpers.local_cluster import LocalCluster, free_port
 from brave_sim.study.sweep import WALL_CLOCK_COLUMNS, read_csv
 
 REPO = Path(__file__).resolve().parents[2]

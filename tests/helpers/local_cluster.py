@@ -4,7 +4,7 @@
 own CPUs, ports and a private temp dir: the cluster neither joins nor is joined by any other Ray
 on the machine (no /tmp/ray/ray_current_cluster is written), and `stop()` ends only its own
 processes (`ray stop` would end every Ray process on the machine, other users' included).
-Every port the cluster binds by number comes from one block (brave_sim.study.ports: outside the
+Every port the cluster binds by number comes from one block (tests.helpers.ports: outside the
 kernel's ephemeral range, bind-tested, none twice); a `ray start` that still finds one taken is
 tried again on a new block.
 Token authentication is on, with a token of its own (`auth_env`: what a driver needs to join):
@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from brave_sim.study.ports import CHUNK, PortAllocator
+from tests.helpers.ports import CHUNK, PortAllocator
 
 #: The head's port options besides its node's (`LocalCluster.head_port_flags`).
 HEAD_PORTS = ("--port", "--dashboard-port")

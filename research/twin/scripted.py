@@ -1,7 +1,7 @@
 """A scripted grasp: the grasp_plan targets applied in sequence, no EEG, no user model.
 
 The reference episode for tests, benchmarks and pictures: if this fails, the twin (not the
-decoder or the user model) is at fault. `python -m brave_sim.sim.scripted --png docs/img/grasp.png`
+decoder or the user model) is at fault. `python -m research.twin.scripted --png docs/img/grasp.png`
 renders the README frame; `--video grasp.mp4` records the whole episode.
 """
 from __future__ import annotations
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     from brave_sim.backends.mujoco_backend import MujocoBackend
     from brave_sim.sim.render import FrameRecorder, render_png
 
-    parser = argparse.ArgumentParser(prog="python -m brave_sim.sim.scripted", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m research.twin.scripted", description=__doc__.splitlines()[0])
     parser.add_argument("--object", default="cup", choices=("cup", "box"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--yaw", type=float, default=None, help="place the object at this bearing (rad)")

@@ -4,7 +4,7 @@ simulated user's intent, and how often the output changes.
 SyntheticEEG (intent-driven, simulated clock) -> StreamingFilter (the bundle's filters) ->
 OnlineDecoder (ICA matrix, ring buffer, ensemble, hysteresis) -> Decision at 15 Hz.
 
-    python -m brave_sim.decode.evaluation.online_check --bundle models/default --subject 8 --seconds 120
+    python -m research.decoder.online_check --bundle models/default --subject 8 --seconds 120
 """
 from __future__ import annotations
 

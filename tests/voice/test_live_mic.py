@@ -234,7 +234,7 @@ def test_mic_input_loads_the_scenario_profile(tmp_path, monkeypatch):
     """voice.input = "mic" with voice.profile: the live channel's recogniser gets the profile."""
     import numpy as np
 
-    from brave_sim import parts
+    from brave_sim.loop import parts
     from brave_sim.clock import WallClock
     from brave_sim.scenario import scenario_from_dict
     from brave_sim.voice import live

@@ -1,11 +1,11 @@
 """The summary of a run: the figures summary.json holds and the short text a person reads."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from brave_sim.atomic import write_json_atomic
 from brave_sim.interfaces import ACTION_OF_CLASS
 
 #: Fields that depend on the machine, not on the seed (left out when comparing runs).
@@ -33,9 +33,9 @@ def decision_window_s(decoder) -> float:
 def closed_loop_metrics(events: list[dict], controller=None, decoder=None) -> dict:
     """The honest decision figures and who moved the arm, for a run's summary.json: the MI bit
     rate over independent decisions (Wolpaw's beside it), balanced accuracy, movement recall,
-    false movements per minute of rest (brave_sim.study.decisions), and the applied travel per
+    false movements per minute of rest (brave_sim.metrics.decisions), and the applied travel per
     source with the decoder's share (brave_sim.control.travel)."""
-    from brave_sim.study.decisions import decision_metrics, decisions_from_events
+    from brave_sim.metrics.decisions import decision_metrics, decisions_from_events
 
     window = decision_window_s(decoder)
     figures = decision_metrics(*decisions_from_events(events), window_s=window)
@@ -56,16 +56,17 @@ def comparable(summary: dict) -> dict:
 
 
 def write_summary(path: Path, summary: dict) -> None:
-    Path(path).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    """`summary` as summary.json at `path`, written whole or not at all."""
+    write_json_atomic(path, summary, indent=2, sort_keys=True)
 
 
 def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_name: str,
                     voice_name: str, user_name: str, user_phase, eeg, decisions, voice, control, task,
                     events, sim_time: float, error: str | None, wall_s: float, setup_s: float,
                     loop_cpu_s: float | None) -> dict:
-    """What summary.json holds for one episode, from the loop's parts (brave_sim.loop).
+    """What summary.json holds for one episode, from the loop's parts (brave_sim.loop.episode).
 
-    The one place an episode's summary is written: `eeg` an EEGPipeline, `decisions` a
+    The one place an episode's summary is written: `eeg` an EEGStage, `decisions` a
     DecisionStage, `voice` a VoiceStage, `control` a ControlStage, `task` a TaskStage,
     `events` the EventLog; `backend` the arm back-end (its `stats()` becomes `arm_link`)."""
     sc, dec, controller = scenario, decisions, control.controller

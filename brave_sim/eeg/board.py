@@ -28,7 +28,7 @@ _ALIASES = {"cyton_daisy": "CYTON_DAISY_BOARD", "cyton": "CYTON_BOARD", "synthet
 
 def board_id_of(name: str) -> int:
     """BrainFlow's board id for a name such as `cyton_daisy`, `synthetic` or `playback`."""
-    from brainflow.board_shim import BoardIds
+    from brave_sim.eeg.brainflow_api import BoardIds
 
     key = _ALIASES.get(name.lower(), name.upper())
     for candidate in (key, key + "_BOARD"):
@@ -37,28 +37,14 @@ def board_id_of(name: str) -> int:
     raise BraveError(f"unknown BrainFlow board {name!r}; try cyton_daisy, cyton, synthetic or playback")
 
 
-#: what the spec string of a board may set (`brainflow:BOARD,KEY=VALUE,...`)
-SPEC_KEYS = ("serial_port", "file", "gain")
-
-
-def parse_board_spec(arg: str) -> tuple[str, dict]:
-    """ "cyton_daisy,serial_port=/dev/ttyUSB0" -> ("cyton_daisy", {"serial_port": "/dev/ttyUSB0"})."""
-    board, *items = [part.strip() for part in arg.split(",")]
-    options = {}
-    for item in filter(None, items):
-        key, eq, value = item.partition("=")
-        if not eq or key.strip() not in SPEC_KEYS:
-            raise BraveError(f"brainflow:{arg}: {item!r} is not KEY=VALUE with KEY one of "
-                             f"{', '.join(SPEC_KEYS)}.")
-        options[key.strip()] = value.strip()
-    return board, options
-
-
 def start_error(board: str, exc, serial_port: str | None) -> str:
     """BrainFlow's error code as the sentence a wearer's operator can act on."""
-    code = getattr(exc, "exit_code", None)
-    name = {1: "PORT_ALREADY_OPEN_ERROR", 2: "UNABLE_TO_OPEN_PORT_ERROR", 7: "BOARD_NOT_READY_ERROR",
-            13: "INVALID_ARGUMENTS_ERROR", 16: "ANOTHER_BOARD_IS_CREATED_ERROR"}.get(code)
+    from brave_sim.eeg.brainflow_api import BrainFlowExitCodes
+
+    try:
+        name = BrainFlowExitCodes(getattr(exc, "exit_code", None)).name
+    except ValueError:      # no exit code, or one this BrainFlow does not know
+        name = None
     where = f"on {serial_port}" if serial_port else "(no serial port given)"
     why = {"PORT_ALREADY_OPEN_ERROR": "it is busy: another program or session holds its port",
            "ANOTHER_BOARD_IS_CREATED_ERROR": "it is busy: another session of this board is open "
@@ -69,7 +55,7 @@ def start_error(board: str, exc, serial_port: str | None) -> str:
                                     "dongle's switch on PC?)",
            "INVALID_ARGUMENTS_ERROR": f"BrainFlow refused the board's settings {where} (a Cyton "
                                       "needs serial_port=..., a playback board file=...)"}
-    return f"BrainFlow could not start board {board}: {why[name] if name else exc}."
+    return f"BrainFlow could not start board {board}: {why.get(name, exc)}."
 
 
 def gain_commands(gain: int, n_channels: int = 16) -> list[str]:
@@ -92,7 +78,7 @@ class BrainFlowSource:
     def __init__(self, board: str = "cyton_daisy", clock=None, serial_port: str | None = None,
                  file: str | None = None, gain: int = 8, sfreq: float = CYTON_DAISY_SFREQ,
                  master_board: str = "cyton_daisy", loop: bool = False, name: str | None = None):
-        from brainflow.board_shim import BoardShim, BrainFlowError, BrainFlowInputParams
+        from brave_sim.eeg.brainflow_api import BoardShim, BrainFlowError, BrainFlowInputParams
 
         BoardShim.disable_board_logger()
         self.clock = clock

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import sys
 from pathlib import Path
 
 from brave_sim.progress import Progress, add_quiet_flag
@@ -38,8 +38,9 @@ STEP_OPTIONS = {
     "train": {"--cohort": (str, "pretrained bundle to adapt where montage, rate and classes "
                                 "match (default models/eegmmidb_cohort; none: never)"),
               "--adapt": (str, "adaptation method (brave_sim.decode.transfer)"),
-              "--train-options": (str, "`brave train` options for training from scratch, "
-                                       "e.g. '--epochs 10 --members cnn,ts'")},
+              "--train-options": (str, "training from scratch: `brave train`'s options as "
+                                       "NAME=VALUE words, e.g. 'epochs=10 members=cnn,ts "
+                                       "ica=false'")},
     "operating-point": {"--operating-trials": (int, "cues per class of the second session"),
                         "--rest-false": (float, "share of rest decisions allowed to move the arm")},
     "enrol": {"--voice-words": (str, "words to enrol, e.g. marvin=grip,sheila=open"),
@@ -128,12 +129,13 @@ def _add_root(p) -> None:
 
 
 def cmd_new(args) -> int:
-    from brave_sim.session.flow import SessionOptions, probe_source
+    from brave_sim.session.flow import probe_source
+    from brave_sim.session.options import SessionOptions
 
     opts = SessionOptions(**_overrides(args))
     ch_names, sfreq = probe_source(args.source, opts.seed, opts.subject)
     folder = SessionFolder.create(args.name, source=args.source, ch_names=ch_names, sfreq=sfreq,
-                                  root=args.root, extra={"options": dataclasses.asdict(opts)})
+                                  root=args.root, extra={"options": opts.stored()})
     print(f"session {folder.name} in {folder.path}: {len(ch_names)} channels at {sfreq:g} Hz "
           f"({', '.join(ch_names[:4])}...); next: brave session check {folder.name}")
     return 0
@@ -166,17 +168,27 @@ def status_table(folder: SessionFolder) -> str:
 
 
 def cmd_resume(args) -> int:
-    from brave_sim.session.flow import SessionOptions, resume
+    from brave_sim.session.flow import resume
+    from brave_sim.session.options import SessionOptions
 
     folder = SessionFolder.open(args.name, args.root)
     with Progress(f"brave session resume {folder.name}", quiet=args.quiet) as progress:
         ran = resume(folder, SessionOptions.of(folder), progress=progress)
     print(f"session {folder.name}: ran {', '.join(ran)}")
+    run = folder.last("run")
+    if run is not None and not run["summary"].get("success"):
+        # as `brave run` and `brave session run`: the episode ran, the grasp was not completed
+        why = run["summary"].get("reason")
+        print(f"session {folder.name}: the run in {run['outputs'].get('run', 'runs/')} did not grasp"
+              f"{f' ({why})' if why else ''}; try again with `brave session run {folder.name}`.",
+              file=sys.stderr)
+        return 1
     return 0
 
 
 def cmd_step(args) -> int:
-    from brave_sim.session.flow import SessionOptions, run_step
+    from brave_sim.session.flow import run_step
+    from brave_sim.session.options import SessionOptions
 
     folder = SessionFolder.open(args.name, args.root)
     opts = SessionOptions.of(folder, **_overrides(args))

@@ -12,12 +12,12 @@ import pytest
 
 from brave_sim.cli import main
 from brave_sim.decode.bundle import load_bundle
-from brave_sim.decode.cli import record_calibration
+from brave_sim.session.calibration import record_calibration
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 from brave_sim.session.folder import SessionFolder
 
 pytestmark = pytest.mark.filterwarnings("ignore:pkg_resources is deprecated")
-FAST = "--epochs 1 --members rf,cnn --no-ica --step 50"
+FAST = "epochs=1 members=rf,cnn ica=false step=50"
 
 
 def new(tmp_path, name="ana", *extra, source="synthetic"):
@@ -113,11 +113,12 @@ def test_train_from_scratch_when_the_classes_are_not_the_cohorts(tmp_path):
 
 
 def test_train_options_that_are_not_brave_train_options(tmp_path, capsys):
-    folder = new(tmp_path, "cy", "--classes", "left,right,idle", "--train-options", "--epoks 3")
+    folder = new(tmp_path, "cy", "--classes", "left,right,idle", "--train-options", "epoks=3")
     calibrated(folder, ("left", "right", "idle"), trials=2)
     capsys.readouterr()
     assert main(["session", "train", "cy", "--root", str(tmp_path)]) == 2
-    assert "are not `brave train` options" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "epoks is not one of members, epochs" in err and err.count("\n") == 1
     assert steps_of(tmp_path, "cy")[-1] == ("train", "failed")
 
 
@@ -148,6 +149,25 @@ def test_resume_stops_at_a_failing_step_and_keeps_it_on_record(tmp_path, capsys)
     assert steps_of(tmp_path)[-1] == ("train", "failed")
     folder = SessionFolder.open("ana", tmp_path)
     assert folder.next_step() == "train"
+
+
+def test_resume_exits_non_zero_when_the_run_did_not_grasp(tmp_path, capsys):
+    folder = new(tmp_path)
+    for step in ("check", "calibrate", "train", "operating-point", "enrol"):
+        folder.record_step(step, summary={"recorded by": "the test"})
+    (folder.step_dir("run") / "1").mkdir()
+    folder.record_step("run", outputs={"run": folder.step_dir("run") / "1"},
+                       summary={"success": False, "reason": "timeout", "run": 1})
+    capsys.readouterr()
+    assert main(["session", "resume", "ana", "--root", str(tmp_path)]) == 1   # as `brave run`
+    err = capsys.readouterr().err.strip()
+    assert err == ("session ana: the run in runs/1 did not grasp (timeout); try again with "
+                   "`brave session run ana`.")
+    assert steps_of(tmp_path)[-1] == ("report", "done")
+    folder = SessionFolder.open("ana", tmp_path)
+    folder.record_step("run", outputs={"run": "runs/1"}, summary={"success": True, "run": 1})
+    assert main(["session", "resume", "ana", "--root", str(tmp_path)]) == 0
+    assert capsys.readouterr().err == ""
 
 
 def test_a_folder_of_another_montage_is_refused(tmp_path, capsys):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from brave_sim.decode.accumulation import (accumulation_curve, best_operating_point, sprt_curve,
+from brave_sim.decode.evaluation.accumulation import (accumulation_curve, best_operating_point, sprt_curve,
                                            summarise_accumulation, window_positions)
 from brave_sim.errors import BraveError
 
@@ -193,3 +193,22 @@ def test_bad_input_is_one_sentence(call, message):
     proba, classes, y, trial = _synthetic(n_trials=4, n_windows=3, seed=6)
     with pytest.raises(BraveError, match=message):
         call(proba, classes, y, trial)
+
+
+def test_brave_eval_reports_the_curve_beside_each_model(data_dir, tmp_path, capsys):
+    """Windows shorter than the trial: results.json holds each model's per-window and accumulated
+    curve, from the first window to the trial's last, and the printout says it in one line."""
+    from brave_sim.cli import main
+
+    code = main(["eval", "--audit", "none", "--train", str(data_dir / "eeg/eegmmidb16/S002/S002R04.edf"),
+                 "--events", "T1=left,T2=right", "--out", str(tmp_path), "--protocol", "within", "--folds", "2",
+                 "--window", "150", "--step", "75", "--tmin", "0.5", "--models", "csp_lda", "--sweep", "none",
+                 "--tsne-points", "0"])
+    assert code == 0
+    acc = json.loads((tmp_path / "results.json").read_text())["models"]["csp_lda"]["accumulation"]
+    curve = acc["accumulation"]["cumulative"]
+    assert acc["per_window"]["t_s"] == pytest.approx(0.5 + 150 / acc["sfreq"]) and acc["tmin"] == 0.5
+    assert [row["k"] for row in curve] == list(range(len(curve))) and len(curve) >= 3
+    assert all(later["t_s"] > earlier["t_s"] for earlier, later in zip(curve, curve[1:]))
+    assert 0.0 <= acc["best"]["cumulative"]["accuracy"] <= 1.0
+    assert "accumulated:" in capsys.readouterr().out

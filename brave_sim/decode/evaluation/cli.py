@@ -316,7 +316,7 @@ def _evaluate(args, names, model_params, event_map, channels, band, sweep, train
                        n_folds=args.folds, seed=args.seed,
                        window=args.window, step=args.step, align=args.align, n_train_trials=n_train,
                        model_params=model_params, tsne_max_points=args.tsne_points, sweep_windows=sweep,
-                       sweep_folds=args.sweep_folds, progress=progress, **quiet)
+                       sweep_folds=args.sweep_folds, progress=progress, tmin=args.tmin or 0.0, **quiet)
     if getattr(args, "audit_parts", ()):
         results["audit"], results["audit_settings"] = _audit(args, names, factories, model_params, protocol,
                                                              load, base, (trials, n_train), progress, quiet)
@@ -366,6 +366,8 @@ def _write_and_print(args, results, event_map, band, model_params, train_files, 
         if entry.get("available", True):
             print(f"{name:9s} accuracy {entry['accuracy']:.3f}  balanced {entry['balanced_accuracy']:.3f}  "
                   f"kappa {entry['kappa']:.3f}  trial-vote {entry['trial_accuracy']:.3f}")
+            if entry.get("accumulation"):
+                print(f"{'':9s} {_accumulated(entry['accumulation'])}")
         else:
             print(f"{name:9s} unavailable: {entry['reason']}")
     if results.get("audit"):
@@ -375,3 +377,10 @@ def _write_and_print(args, results, event_map, band, model_params, train_files, 
         for name, entry in results["audit"].items():
             print(describe(name, entry))
     print(f"wrote {args.out / 'results.json'}")
+
+
+def _accumulated(acc: dict) -> str:
+    """One line: the first window alone, then the most bits per minute accumulating windows."""
+    first, best = acc["per_window"], acc["best"]["cumulative"]
+    return (f"first window {first['accuracy']:.3f} at {first['t_s']:.2f} s; accumulated: "
+            f"{best['accuracy']:.3f} at {best['t_s']:.2f} s, {best['bits_per_min'] or 0:.2f} bits/min (MI)")

@@ -336,7 +336,7 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
              n_folds: int | None = 5, seed: int = 0, window: int = DEFAULT_WINDOW, step: int = DEFAULT_STEP,
              align: str = "none", n_train_trials: int | None = None, model_params: dict | None = None,
              tsne_max_points: int = 1500, sweep_windows=(), sweep_folds: int = 2, reuse_members: bool = True,
-             log=_log, progress=None) -> dict:
+             log=_log, progress=None, tmin: float = 0.0) -> dict:
     """Fit and score every model on the same trial-grouped folds; return the results dict.
 
     `trials` holds all trials (for protocol 'holdout': the training trials first, then
@@ -344,6 +344,9 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
     keyword arguments of its factory (e.g. {"lstm": {"epochs": 5}}). With `reuse_members`, the
     lstm/cnn/rf scores come from the ensemble's own fitted members when they are the same model.
     `progress` (a brave_sim.progress.Progress, or None: silent) counts fold x model fits.
+    Where a trial holds more than one window, each model's entry gains `accumulation`: the
+    accuracy per window and accumulated against decision time, `tmin` s after the cue being the
+    start of the cut (brave_sim.decode.evaluation.accumulation).
     """
     models = models if models is not None else default_model_factories()
     model_params = model_params or {}
@@ -459,6 +462,10 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
             entry["fit"] = "the fitted ensemble's own member (identical settings and seed)"
         entry["predict_ms_per_window_batched"] = 1e3 * c["predict_s"] / max(len(y), 1)
         entry["single_window_latency"] = timing.get(name)
+        if len(trial) > len(np.unique(trial)):
+            from brave_sim.decode.evaluation.accumulation import summarise_accumulation
+            entry["accumulation"] = summarise_accumulation(proba, c["classes_"], y, trial, window=window, step=step,
+                                                           sfreq=trials.sfreq, tmin=tmin)
         results["models"][name] = entry
     results["_tsne_features"] = tsne  # arrays, removed before results.json is written
     if sweep_windows:

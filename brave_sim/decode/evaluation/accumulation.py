@@ -26,8 +26,8 @@ import math
 import numpy as np
 
 from brave_sim.errors import BraveError
-from brave_sim.study.decisions import miller_madow_bias_bits, mutual_information_bits
-from brave_sim.study.metrics import wolpaw_bits
+from brave_sim.metrics.decisions import miller_madow_bias_bits, mutual_information_bits
+from brave_sim.metrics.episode import wolpaw_bits
 
 #: SPRT thresholds on the accumulated log-likelihood ratio (nats) swept by default.
 DEFAULT_THRESHOLDS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)

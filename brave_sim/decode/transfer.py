@@ -33,6 +33,8 @@ import torch
 from brave_sim.errors import BraveError
 
 METHODS = ("none", "recentre", "recentre_meta", "recentre_finetune")
+#: Folds of the wearer's own calibration trials on which `choose_method` compares the methods.
+SELECT_FOLDS = 3
 #: The method a calibration uses unless told otherwise (fixed before the issue-17 look).
 DEFAULT_METHOD = "recentre_meta"
 #: Fewest calibration trials of each class to adapt on: below it the wearer's mean covariance
@@ -108,6 +110,69 @@ def adapt(model, X_cal, y_cal, method: str = DEFAULT_METHOD, groups=None, prior:
                 finetune_head(member, Xa, y, epochs=epochs, prior=prior, seed=seed)
     out.adaptation_.update(n_windows=int(len(y)), prior=float(prior))
     return out
+
+
+def check_selectable(y_cal, classes, groups=None, folds: int = SELECT_FOLDS) -> dict:
+    """{class: n trials}, or a BraveError when the session is too short to cross-validate the
+    choice of adaptation: every fold must test each class, and every fold's training part must
+    hold MIN_TRIALS_PER_CLASS - 1 trials of it (one fewer than a whole calibration needs)."""
+    counts = check_calibration(y_cal, classes, groups)
+    need = max(folds, int(np.ceil((MIN_TRIALS_PER_CLASS - 1) * folds / (folds - 1))))
+    short = {c: n for c, n in counts.items() if n < need}
+    if short:
+        raise BraveError("the calibration session is too short to choose its adaptation by "
+                         f"{folds}-fold cross-validation: "
+                         + ", ".join(f"{n} trial(s) of {c}" for c, n in short.items())
+                         + f", at least {need} of each class are needed.")
+    return counts
+
+
+def selection_folds(y_cal, groups, folds: int = SELECT_FOLDS, seed: int = 0) -> np.ndarray:
+    """Each window's fold: the trials of every class dealt round-robin, in a seeded order, so
+    every fold tests each class and a trial's windows stay together."""
+    y = np.asarray(y_cal).astype(str)
+    trial = np.arange(len(y)) if groups is None else np.asarray(groups)
+    rng = np.random.default_rng(seed)
+    fold_of_trial = {}
+    for c in sorted(set(y)):
+        ids = list(dict.fromkeys(trial[y == c]))
+        for i, k in enumerate(rng.permutation(len(ids))):
+            fold_of_trial[ids[k]] = i % folds
+    return np.asarray([fold_of_trial[g] for g in trial])
+
+
+def choose_method(model, X_cal, y_cal, groups=None, methods=METHODS, folds: int = SELECT_FOLDS,
+                  seed: int = 0, **adapt_kw) -> tuple[str, dict]:
+    """The adaptation (none included) whose cross-validated trial accuracy on the wearer's own
+    calibration trials is highest, and every method's score.
+
+    Each method adapts on the other folds and decides each held-out trial from the mean of its
+    windows' probabilities; ties go to the earlier method in `methods` (put "none" first, so an
+    adaptation must do better than the cohort model to be chosen). The test trials are never
+    read. Returns (method, {method: {"accuracy", "hits", "n_trials"}})."""
+    methods = tuple(methods)
+    if not methods:
+        raise BraveError("choose_method needs at least one adaptation method.")
+    y = np.asarray(y_cal).astype(str)
+    trial = np.arange(len(y)) if groups is None else np.asarray(groups)
+    check_selectable(y, model.classes_, trial, folds)
+    fold = selection_folds(y, trial, folds, seed)
+    scores = {m: {"hits": 0, "n_trials": 0} for m in methods}
+    for k in range(folds):
+        tr, te = fold != k, fold == k
+        for m in methods:
+            adapted = adapt(model, X_cal[tr], y[tr], m, groups=trial[tr], seed=seed, check=False, **adapt_kw)
+            uniq, inv = np.unique(trial[te], return_inverse=True)
+            summed = np.zeros((len(uniq), len(adapted.classes_)))
+            np.add.at(summed, inv, adapted.predict_proba(X_cal[te]))
+            decided = np.asarray(adapted.classes_).astype(str)[summed.argmax(1)]
+            truth = np.asarray([y[te][trial[te] == u][0] for u in uniq])
+            scores[m]["hits"] += int(np.sum(decided == truth))
+            scores[m]["n_trials"] += int(len(uniq))
+    for s in scores.values():
+        s["accuracy"] = s["hits"] / s["n_trials"]
+    best = max(methods, key=lambda m: (scores[m]["accuracy"], -methods.index(m)))
+    return best, scores
 
 
 # ---------------------------------------------------------------- supervised parts

@@ -92,3 +92,48 @@ def test_recentring_needs_an_aligned_model(tiny_params, wearer):
     Xc, yc, gc, _, _ = wearer
     with pytest.raises(BraveError, match="align='euclidean'"):
         adapt(model, Xc, yc, "recentre", groups=gc)
+
+
+def test_the_choice_by_cross_validation_picks_recentring_for_a_shifted_wearer(cohort, wearer):
+    """The shifted wearer: the cohort model is half lost, any re-centring wins in the wearer's own
+    folds, so the choice is an adaptation, never 'none'; every method is scored on every trial."""
+    from brave_sim.decode.transfer import choose_method
+
+    Xc, yc, gc, Xt, yt = wearer
+    pick, scores = choose_method(cohort, Xc, yc, groups=gc)
+    assert pick != "none" and scores[pick]["accuracy"] > scores["none"]["accuracy"]
+    assert {s["n_trials"] for s in scores.values()} == {len(np.unique(gc))}
+
+
+def test_the_choice_keeps_the_cohort_model_when_adapting_does_not_help(cohort):
+    """A wearer just like the cohort: ties go to 'none', the first method, so an adaptation is
+    chosen only when it does better in the wearer's own folds."""
+    from brave_sim.decode.transfer import choose_method
+
+    Xc, yc, gc = make_mi_windows(8, 2, erd=0.8, seed=31)
+    pick, scores = choose_method(cohort, Xc, yc, groups=gc)
+    assert scores[pick]["accuracy"] == max(s["accuracy"] for s in scores.values())
+    tied = [m for m in scores if scores[m]["accuracy"] == scores[pick]["accuracy"]]
+    assert pick == tied[0]                               # the earliest of the tied, "none" first
+
+
+def test_folds_test_every_class_and_keep_trials_whole():
+    from brave_sim.decode.transfer import selection_folds
+
+    y = np.repeat(["left", "right"] * 7, 3)            # 14 trials of 3 windows, 7 a class
+    groups = np.repeat(np.arange(14), 3)
+    fold = selection_folds(y, groups, folds=3, seed=0)
+    for g in range(14):
+        assert len(set(fold[groups == g])) == 1
+    for k in range(3):
+        assert set(y[fold == k]) == {"left", "right"}
+
+
+def test_a_session_too_short_to_cross_validate_is_refused():
+    from brave_sim.decode.transfer import check_selectable
+
+    y = np.array(["left"] * 5 + ["right"] * 5)          # enough to adapt on, not to choose
+    check_calibration(y, ("left", "right"))
+    with pytest.raises(BraveError, match="too short to choose its adaptation by 3-fold cross-validation"):
+        check_selectable(y, ("left", "right"))
+    check_selectable(np.array(["left"] * 6 + ["right"] * 6), ("left", "right"))

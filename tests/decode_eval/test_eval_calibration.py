@@ -73,14 +73,36 @@ def test_a_short_calibration_session_is_refused(data_dir, tmp_path, capsys, monk
     assert not (tmp_path / "results.json").exists()
 
 
+def test_a_session_too_short_to_choose_its_adaptation_is_refused_before_training(data_dir, tmp_path, capsys,
+                                                                                monkeypatch):
+    import brave_sim.decode.transfer as transfer
+
+    monkeypatch.setattr(transfer, "MIN_TRIALS_PER_CLASS", 7)   # R04: 7-8 a class; choosing needs 9
+    args = ["eval", "--audit", "none", "--train", _mmidb(data_dir, "S002", "R04"), "--calibration",
+            _mmidb(data_dir, "S003", "R04"), "--test", _mmidb(data_dir, "S003", "R08"),
+            "--events", EVENTS, "--out", str(tmp_path), "--quiet"]
+    monkeypatch.setattr("brave_sim.decode.evaluation.calibration.transfer_fold",
+                        lambda *a, **k: pytest.fail("trained before refusing"))
+    assert main([*args, "--adapt", "none,selected"]) == 2
+    err = capsys.readouterr().err
+    assert "too short to choose its adaptation by 3-fold cross-validation" in err and "Traceback" not in err
+
+
 def test_a_small_calibration_run(data_dir, tmp_path):
     code = main(["eval", "--audit", "none", "--train", _mmidb(data_dir, "S002", "R04"), _mmidb(data_dir, "S002", "R08"),
                  _mmidb(data_dir, "S004", "R04"), "--calibration", _mmidb(data_dir, "S003", "R04"),
                  "--test", _mmidb(data_dir, "S003", "R08"), "--events", EVENTS, "--out", str(tmp_path),
-                 "--quiet", *TINY])
+                 "--quiet", *TINY, "--adapt", "none,recentre_meta,selected"])
     assert code == 0
     results = json.loads((tmp_path / "results.json").read_text())
-    assert set(results["models"]) == {"ensemble_none", "ensemble_recentre_meta", *BASELINES}
+    assert set(results["models"]) == {"ensemble_none", "ensemble_recentre_meta", "ensemble_selected", *BASELINES}
+    assert results["primary"] == "ensemble_selected"
+    chosen = results["models"]["ensemble_selected"]["per_subject"]["S003"]["chosen"]
+    assert chosen["method"] in ("none", "recentre", "recentre_meta", "recentre_finetune")
+    assert sum(results["chosen_methods"].values()) == 1
+    for name in ("ensemble_recentre_meta", "ensemble_selected"):
+        c = results["vs_uncalibrated"][name]
+        assert c["above"] + c["level"] + c["below"] == 1
     assert results["cohort_subjects"] == ["S002", "S004"] and results["subjects"] == ["S003"]
     for name, entry in results["models"].items():
         subject = entry["per_subject"]["S003"]

@@ -16,11 +16,16 @@ from pathlib import Path
 import numpy as np
 
 from brave_sim.decode.evaluation.datasets import _SUBJECT_PATTERN, TrialSet, subject_of, window_set
-from brave_sim.decode.transfer import METHODS, adapt, check_calibration
+from brave_sim.decode.transfer import METHODS, adapt, check_calibration, check_selectable, choose_method
 from brave_sim.errors import BraveError
 from brave_sim.progress import tasks_of
 
 BASELINES = ("ts_lr_calibration", "csp_lda_calibration", "ts_lr_recentred")
+#: The adaptation chosen per wearer by cross-validation on its own calibration trials, among
+#: every method in transfer.METHODS ("none" first: an adaptation must beat the cohort model).
+SELECTED = "selected"
+#: Every `--adapt` name: the fixed methods, then the per-wearer choice.
+ALL_METHODS = (*METHODS, SELECTED)
 
 
 def ensemble_name(method: str) -> str:
@@ -78,12 +83,14 @@ def with_subjects(trials: TrialSet, subject_of_file: dict) -> TrialSet:
                     trials.sfreq, trials.classes)
 
 
-def check_sessions(calibration: TrialSet, test: TrialSet, classes) -> None:
-    """Every test subject's calibration trials are enough to adapt on (before any training)."""
+def check_sessions(calibration: TrialSet, test: TrialSet, classes, methods=()) -> None:
+    """Every test subject's calibration trials are enough to adapt on, and to cross-validate
+    the choice of adaptation when `methods` holds SELECTED (before any training)."""
+    check = check_selectable if SELECTED in methods else check_calibration
     for s in dict.fromkeys(map(str, test.subjects)):
         rows = np.asarray(calibration.subjects).astype(str) == s
         try:
-            check_calibration(calibration.labels[rows], classes, np.flatnonzero(rows))
+            check(calibration.labels[rows], classes, np.flatnonzero(rows))
         except BraveError as exc:
             raise BraveError(f"subject {s}: {exc}") from None
 
@@ -108,7 +115,7 @@ def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ense
     test_subjects = list(dict.fromkeys(map(str, test.subjects)))
     if set(test_subjects) & set(map(str, cohort.subjects)):
         raise BraveError("a test subject is in the training cohort.")
-    check_sessions(calibration, test, classes)
+    check_sessions(calibration, test, classes, methods)
     wc = window_set(cohort, window, step)
     task = tasks_of(progress).task(2 + len(test_subjects), "training the cohort ensemble")
     params = {**(ensemble_params or {}), "align": "euclidean"}
@@ -124,9 +131,14 @@ def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ense
         tst = _subset(test, s)
         c, t = window_set(cal, window, step), window_set(tst, window, step)
         Xc, Xt = c.X.astype(np.float64), t.X.astype(np.float64)
-        proba = {}
+        proba, chosen = {}, {}
         for method in methods:
-            model = adapt(ensemble, Xc, c.y, method, groups=c.trial_ids, seed=seed)
+            if method == SELECTED:
+                pick, cv = choose_method(ensemble, Xc, c.y, groups=c.trial_ids, seed=seed)
+                chosen = {"method": pick, "cross_validation": cv}
+                model = adapt(ensemble, Xc, c.y, pick, groups=c.trial_ids, seed=seed)
+            else:
+                model = adapt(ensemble, Xc, c.y, method, groups=c.trial_ids, seed=seed)
             proba[ensemble_name(method)] = (model.predict_proba(Xt), model.classes_)
         for name, make in (("ts_lr_calibration", lambda: make_ts_lr(seed=seed)),
                            ("csp_lda_calibration", make_csp_lda)):
@@ -141,6 +153,8 @@ def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ense
             out[s][name] = {"window_true": t.y.astype(str), "window_pred": np.asarray(cls)[p.argmax(1)].astype(str),
                             "trial_true": tst.labels[uniq].astype(str), "trial_pred": trial_pred.astype(str),
                             "n_calibration_trials": int(len(cal))}
+            if name == ensemble_name(SELECTED):
+                out[s][name]["chosen"] = chosen
         log(f"{s}: " + " ".join(f"{n}={np.mean(v['trial_true'] == v['trial_pred']):.2f}"
                                 for n, v in out[s].items()))
         task.advance()
@@ -155,8 +169,11 @@ def _subset(trials: TrialSet, subject: str) -> TrialSet:
 
 
 # ---------------------------------------------------------------- scores
-def summarise(per_subject: dict, classes, primary: str = ensemble_name("recentre_meta")) -> dict:
-    """Pooled and per-subject scores of every model, and paired tests against the best baseline."""
+def summarise(per_subject: dict, classes, primary: str | None = None) -> dict:
+    """Pooled and per-subject scores of every model, paired tests against the best baseline, and
+    how many subjects each adapted ensemble leaves above, level with or below no calibration.
+    primary: the headline model (default: the per-wearer choice where it was run, else
+    recentre_meta)."""
     from scipy.stats import wilcoxon
 
     from brave_sim.decode.evaluation.evaluate import score_predictions
@@ -181,6 +198,8 @@ def summarise(per_subject: dict, classes, primary: str = ensemble_name("recentre
             entry["per_subject"][s] = {"accuracy": hits / n, "balanced_accuracy": sc["balanced_accuracy"],
                                        "n_trials": n, "n_calibration_trials": r["n_calibration_trials"],
                                        "wilson_95": list(wilson_interval(hits, n))}
+            if "chosen" in r:
+                entry["per_subject"][s]["chosen"] = r["chosen"]
         accs = np.array([v["accuracy"] for v in entry["per_subject"].values()])
         entry["subject_accuracy_mean"], entry["subject_accuracy_std"] = float(accs.mean()), float(accs.std())
         models[name] = entry
@@ -197,8 +216,27 @@ def summarise(per_subject: dict, classes, primary: str = ensemble_name("recentre
         paired[name] = {"against": best, "mean_difference": float(diff.mean()), "wilcoxon_p": p,
                         "better": int(np.sum(diff > 0)), "worse": int(np.sum(diff < 0)),
                         "ties": int(np.sum(diff == 0))}
-    return {"protocol": "calibration", "classes": list(classes), "primary": primary,
-            "best_baseline": best, "subjects": subjects, "models": models, "paired": paired}
+    if primary is None:
+        primary = ensemble_name(SELECTED) if ensemble_name(SELECTED) in models else ensemble_name("recentre_meta")
+    out = {"protocol": "calibration", "classes": list(classes), "primary": primary,
+           "best_baseline": best, "subjects": subjects, "models": models, "paired": paired}
+    none = ensemble_name("none")
+    if none in models:
+        out["vs_uncalibrated"] = {name: _against(models[name], models[none], subjects) for name in names
+                                  if name.startswith("ensemble_") and name != none}
+    if ensemble_name(SELECTED) in models:
+        picks = [models[ensemble_name(SELECTED)]["per_subject"][s]["chosen"]["method"] for s in subjects]
+        out["chosen_methods"] = {m: picks.count(m) for m in dict.fromkeys(picks)}
+    return out
+
+
+def _against(model: dict, reference: dict, subjects) -> dict:
+    """Subjects whose trial accuracy ends above, level with, or below `reference`'s."""
+    diff = np.array([model["per_subject"][s]["accuracy"] - reference["per_subject"][s]["accuracy"]
+                     for s in subjects])
+    return {"above": int(np.sum(diff > 1e-12)), "level": int(np.sum(np.abs(diff) <= 1e-12)),
+            "below": int(np.sum(diff < -1e-12)), "share_at_or_above": float(np.mean(diff >= -1e-12)),
+            "mean_difference": float(diff.mean())}
 
 
 # ---------------------------------------------------------------- from files
@@ -216,7 +254,7 @@ def evaluate_calibration(train_files, calibration_files, test_files, event_map: 
     calibration = with_subjects(load_trials(calibration_files, event_map, progress=progress, **load_kw),
                                 subject_of_file)
     test = with_subjects(load_trials(test_files, event_map, progress=progress, **load_kw), subject_of_file)
-    check_sessions(calibration, test, tuple(dict.fromkeys(event_map.values())))
+    check_sessions(calibration, test, tuple(dict.fromkeys(event_map.values())), methods)
     cohort = load_trials(train_files, event_map, progress=progress, **load_kw)
     for name, ts in (("--calibration", calibration), ("--test", test)):
         if ts.ch_names != cohort.ch_names or abs(ts.sfreq - cohort.sfreq) > 1e-6:
@@ -226,7 +264,7 @@ def evaluate_calibration(train_files, calibration_files, test_files, event_map: 
     cohort, calibration, test = (_cut(ts, n) for ts in (cohort, calibration, test))
     if window > cohort.data.shape[2]:
         raise BraveError(f"--window {window} is longer than the trials ({cohort.data.shape[2]} samples).")
-    check_sessions(calibration, test, cohort.classes)
+    check_sessions(calibration, test, cohort.classes, methods)
     per_subject = transfer_fold(cohort, calibration, test, ensemble_factory, ensemble_params, methods,
                                 window, step, seed, progress, log)
     results = summarise(per_subject, cohort.classes)

@@ -31,7 +31,8 @@ CALIBRATION_HELP = ("with --test: each test subject's calibration recordings (ma
                     "in the file name or header); the cohort model is adapted on them and scored on "
                     "that subject's --test files (docs/evaluation.md, issue 17)")
 ADAPT_HELP = ("with --calibration: adaptation methods, a comma list of none, recentre, recentre_meta, "
-              "recentre_finetune (brave_sim.decode.transfer), or all (default)")
+              "recentre_finetune (brave_sim.decode.transfer), selected (each wearer's best of them, none "
+              "included, by 3-fold cross-validation on its own calibration trials: the primary), or all (default)")
 
 EXAMPLE = """\
 example (the headline run: 49 EEGMMIDB subjects, 5 folds of unseen subjects):
@@ -232,7 +233,7 @@ def audit_parts(text: str) -> tuple[str, ...]:
 def run_calibration_eval(args, event_map) -> int:
     """The calibration protocol (brave_sim.decode.evaluation.calibration): bad input before training."""
     from brave_sim.decode.evaluation.evaluate import default_model_factories
-    from brave_sim.decode.transfer import METHODS
+    from brave_sim.decode.evaluation.calibration import ALL_METHODS
     from brave_sim.decode.evaluation.calibration import evaluate_calibration
 
     if not args.test:
@@ -240,9 +241,9 @@ def run_calibration_eval(args, event_map) -> int:
     if args.models != ",".join(DEFAULT_MODELS) or args.ica or args.sweep.lower() != "none":
         raise BraveError("--models, --ica and --sweep do not apply with --calibration (it scores the "
                          "adapted ensemble and its three calibration baselines).")
-    methods = METHODS if args.adapt == "all" else tuple(m.strip() for m in args.adapt.split(",") if m.strip())
-    if not methods or any(m not in METHODS for m in methods):
-        raise BraveError(f"--adapt {args.adapt!r} must name some of {', '.join(METHODS)} (or all).")
+    methods = ALL_METHODS if args.adapt == "all" else tuple(m.strip() for m in args.adapt.split(",") if m.strip())
+    if not methods or any(m not in ALL_METHODS for m in methods):
+        raise BraveError(f"--adapt {args.adapt!r} must name some of {', '.join(ALL_METHODS)} (or all).")
     params = parse_model_params(args.set)
     if set(params) - {"ensemble"}:
         raise BraveError("with --calibration, --set takes ensemble.PARAM=VALUE only.")
@@ -277,6 +278,11 @@ def run_calibration_eval(args, event_map) -> int:
         print(f"{name:26s} trial accuracy {entry['accuracy']:.3f}  balanced {entry['balanced_accuracy']:.3f}"
               + (f"  vs {paired['against']}: {paired['better']} better / {paired['worse']} worse, "
                  f"p={paired['wilcoxon_p']:.3g}" if paired else ""))
+    for name, c in results.get("vs_uncalibrated", {}).items():
+        print(f"{name:26s} against no calibration: {c['above']} subject(s) above, {c['level']} level, "
+              f"{c['below']} below")
+    if results.get("chosen_methods"):
+        print("chosen per wearer: " + ", ".join(f"{m} {n}" for m, n in results["chosen_methods"].items()))
     print(f"wrote {args.out / 'results.json'}")
     return 0
 

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.atomic import write_bytes_atomic, write_json_atomic
 from brave_sim.errors import BraveError
-from brave_sim.hashing import file_sha256
+from brave_sim.hashing import check_sha256
 
 PROFILE_JSON = "profile.json"
 FORMAT = "brave-voice-profile/1"
@@ -37,17 +38,8 @@ class VoiceProfile:
         return list(self.meanings)
 
     def matcher(self):
-        from brave_sim.voice.enrolled import EnrolledWords
+        from brave_sim.voice.recognizers.enrolled import EnrolledWords
         return EnrolledWords(self.words, self.windows, self.clip_words)
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def save_profile(profile: VoiceProfile, folder: str | os.PathLike) -> Path:
@@ -59,11 +51,11 @@ def save_profile(profile: VoiceProfile, folder: str | os.PathLike) -> Path:
     blob = save({"windows": np.ascontiguousarray(profile.windows, np.float32)})
     digest = hashlib.sha256(blob).hexdigest()
     name = f"embeddings-{digest[:16]}.safetensors"
-    _write_atomic(folder / name, blob)
+    write_bytes_atomic(folder / name, blob)
     meta = {"format": FORMAT, "meanings": {w: list(m) for w, m in profile.meanings.items()},
             "clip_words": list(profile.clip_words), "sources": list(profile.sources),
             "embeddings_file": name, "sha256": {name: digest}}
-    _write_atomic(folder / PROFILE_JSON, (json.dumps(meta, indent=1) + "\n").encode())
+    write_json_atomic(folder / PROFILE_JSON, meta)
     for old in folder.glob("embeddings-*.safetensors"):  # derived data only, never a recording
         if old.name != name:
             old.unlink()
@@ -83,13 +75,16 @@ def load_profile(folder: str | os.PathLike) -> VoiceProfile:
         if meta.get("format") != FORMAT:
             raise ValueError(f"format {meta.get('format')!r}, not {FORMAT}")
         name = meta["embeddings_file"]
-        if Path(name).name != name or file_sha256(folder / name) != meta["sha256"][name]:
-            raise ValueError(f"{name} does not match its hash")
+        if Path(name).name != name:
+            raise ValueError(f"{name} is not a file name")
+        check_sha256(folder / name, meta["sha256"].get(name), "its embeddings file", fix="enrol again or restore it")
         windows = load_file(str(folder / name))["windows"]
         clip_words = [str(w) for w in meta["clip_words"]]
         meanings = {str(w): (str(m[0]), m[1]) for w, m in meta["meanings"].items()}
         if len(clip_words) != len(windows) or not meanings or not set(clip_words) <= set(meanings):
             raise ValueError("its clips and words disagree")
+    except BraveError as exc:
+        raise BraveError(f"the voice profile at {folder} is damaged: {exc}") from None
     except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError) as exc:
         raise BraveError(f"the voice profile at {folder} is damaged ({exc}); enrol again or restore it.") from None
     return VoiceProfile(meanings, windows, clip_words, [str(s) for s in meta.get("sources", [])])

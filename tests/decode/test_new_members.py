@@ -6,9 +6,9 @@ import pytest
 from sklearn.base import clone
 
 from brave_sim.decode import BraveEnsemble
-from brave_sim.decode.bandpower_lstm import BandPowerFrontEnd, BandPowerLSTMClassifier
-from brave_sim.decode.eegnet import EEGNetClassifier
-from brave_sim.decode.members import BUNDLED_MEMBERS, NET_MEMBERS
+from brave_sim.decode.models.bandpower_lstm import BandPowerFrontEnd, BandPowerLSTMClassifier
+from brave_sim.decode.models.eegnet import EEGNetClassifier
+from brave_sim.decode.models.members import BUNDLED_MEMBERS, NET_MEMBERS
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS, CYTON_DAISY_SFREQ
 from tests.decode.conftest import make_mi_windows
 
@@ -108,7 +108,7 @@ def test_brave_eval_scores_eegnet_and_bplstm_with_early_stopping(data_dir, tmp_p
     from brave_sim.cli import main
 
     files = [str(data_dir / f"eeg/eegmmidb16/{s}/{s}R04.edf") for s in ("S002", "S003", "S004")]
-    code = main(["eval", "--train", *files, "--events", "T1=left,T2=right", "--out", str(tmp_path),
+    code = main(["eval", "--audit", "none", "--train", *files, "--events", "T1=left,T2=right", "--out", str(tmp_path),
                  "--models", "eegnet,bplstm,ts_lr", "--folds", "3", "--quiet",
                  "--set", "eegnet.epochs=1", "--set", "bplstm.epochs=2"])
     assert code == 0

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from brave_sim.cli import main
-from brave_sim.decode.transfer_eval import BASELINES, match_subjects, recording_subject
+from brave_sim.decode.evaluation.calibration import BASELINES, match_subjects, recording_subject
 from brave_sim.errors import BraveError
 
 EVENTS = "T1=left,T2=right"
@@ -48,7 +48,7 @@ def test_unmatched_subjects_are_refused(cal, test, train, message):
 
 
 def test_bad_input_is_one_sentence_before_training(data_dir, tmp_path, capsys):
-    base = ["eval", "--train", _mmidb(data_dir, "S002", "R04"), "--events", EVENTS, "--out", str(tmp_path)]
+    base = ["eval", "--audit", "none", "--train", _mmidb(data_dir, "S002", "R04"), "--events", EVENTS, "--out", str(tmp_path)]
     assert main([*base, "--calibration", _mmidb(data_dir, "S003", "R04")]) == 2
     assert "--calibration needs --test" in capsys.readouterr().err
     assert main([*base, "--calibration", _mmidb(data_dir, "S003", "R04"),
@@ -64,7 +64,7 @@ def test_a_short_calibration_session_is_refused(data_dir, tmp_path, capsys, monk
     import brave_sim.decode.transfer as transfer
 
     monkeypatch.setattr(transfer, "MIN_TRIALS_PER_CLASS", 50)   # R04 has about 15 a class
-    code = main(["eval", "--train", _mmidb(data_dir, "S002", "R04"), "--calibration",
+    code = main(["eval", "--audit", "none", "--train", _mmidb(data_dir, "S002", "R04"), "--calibration",
                  _mmidb(data_dir, "S003", "R04"), "--test", _mmidb(data_dir, "S003", "R08"),
                  "--events", EVENTS, "--out", str(tmp_path), "--quiet"])
     assert code == 2
@@ -74,7 +74,7 @@ def test_a_short_calibration_session_is_refused(data_dir, tmp_path, capsys, monk
 
 
 def test_a_small_calibration_run(data_dir, tmp_path):
-    code = main(["eval", "--train", _mmidb(data_dir, "S002", "R04"), _mmidb(data_dir, "S002", "R08"),
+    code = main(["eval", "--audit", "none", "--train", _mmidb(data_dir, "S002", "R04"), _mmidb(data_dir, "S002", "R08"),
                  _mmidb(data_dir, "S004", "R04"), "--calibration", _mmidb(data_dir, "S003", "R04"),
                  "--test", _mmidb(data_dir, "S003", "R08"), "--events", EVENTS, "--out", str(tmp_path),
                  "--quiet", *TINY])
@@ -93,8 +93,8 @@ def test_a_small_calibration_run(data_dir, tmp_path):
 
 def test_header_subjects_reach_trials_loaded_by_relative_path(tmp_path, monkeypatch):
     # the map is keyed by resolved path; trials loaded as "rel/x.fif" must still find their subject
-    from brave_sim.decode.datasets import TrialSet
-    from brave_sim.decode.transfer_eval import with_subjects
+    from brave_sim.decode.evaluation.datasets import TrialSet
+    from brave_sim.decode.evaluation.calibration import with_subjects
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "rec").mkdir()

@@ -12,7 +12,7 @@ from brave_sim.scenario import load_scenario
 from brave_sim.sim.temporal_decoder import (TemporalDecoderModel, TemporalParams, load_fit,
                                             quality_for_accuracy, reference_accuracy, simulate,
                                             statistics)
-from brave_sim.sim.temporal_fit import count, fit
+from research.study.temporal_fit import count, fit
 
 ROOT = Path(__file__).resolve().parents[2]
 LABELS = ROOT / "docs/results/study/decoder_model_fit/labels.json"
@@ -108,7 +108,7 @@ def _scenario(tmp_path, decoder: str):
 
 
 def test_scenario_keys_of_the_temporal_model_are_checked(tmp_path):
-    from brave_sim.parts import make_decoder
+    from brave_sim.loop.parts import make_decoder
 
     from brave_sim.study.cli import decoder_label
 

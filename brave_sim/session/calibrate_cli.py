@@ -94,7 +94,7 @@ def register(subparsers) -> None:
     c.add_argument("--rest-false", type=float, default=None,
                    help="after training, set the decoder's operating point on a second session: "
                         "the lowest threshold whose decisions at rest move the arm at most this "
-                        "share of the time (e.g. 0.05; docs/study.md round 5)")
+                        "share of the time (e.g. 0.05; docs/study.md)")
     c.add_argument("--operating-trials", type=int, default=10,
                    help="with --rest-false: cues per class of that second session")
     c.add_argument("--cohort-seed", type=int, default=None,

@@ -16,7 +16,7 @@ decoder do not pay for torch at import.
 """
 from __future__ import annotations
 
-import importlib
+from brave_sim.lazy import lazy_exports
 
 _EXPORTS = {
     "load_bundle": "bundle", "save_bundle": "bundle", "verify_bundle": "bundle",
@@ -34,10 +34,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'brave_sim.decode' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"brave_sim.decode.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -9,7 +9,7 @@ Names are imported on first use (PEP 562), so a light importer does not pay for 
 """
 from __future__ import annotations
 
-import importlib
+from brave_sim.lazy import lazy_exports
 
 _EXPORTS = {
     "balanced_accuracy": "decisions", "confusion_matrix": "decisions",
@@ -26,10 +26,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'brave_sim.metrics' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"brave_sim.metrics.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -7,7 +7,7 @@ over a session), aggregate (cells, best gains, summary), plots, sweep (all outpu
 
 Names load on first use, so `brave --help` does not pay for scipy and matplotlib.
 """
-import importlib
+from brave_sim.lazy import lazy_exports
 
 _EXPORTS = {
     "best_cell": "aggregate", "gain_cells": "aggregate", "summarize": "aggregate",
@@ -20,8 +20,4 @@ _EXPORTS = {
 }
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f"brave_sim.study.{_EXPORTS[name]}"), name)
-    raise AttributeError(f"module 'brave_sim.study' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _EXPORTS, globals())

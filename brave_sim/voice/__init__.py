@@ -6,7 +6,7 @@ with the simulated voice model do not pay for onnxruntime and pocketsphinx at im
 """
 from __future__ import annotations
 
-import importlib
+from brave_sim.lazy import lazy_exports
 
 _EXPORTS = {
     "SAMPLE_RATE": "_audio", "as_int16_mono": "_audio", "espeak": "_audio",
@@ -24,10 +24,4 @@ _EXPORTS = {
 __all__ = list(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'brave_sim.voice' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"brave_sim.voice.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS, globals())

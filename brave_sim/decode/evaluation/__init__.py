@@ -13,7 +13,7 @@ Names are imported on first use (PEP 562).
 """
 from __future__ import annotations
 
-import importlib
+from brave_sim.lazy import lazy_exports
 
 _EXPORTS = {
     "expand_paths": "datasets", "load_trials": "datasets", "parse_event_map": "datasets",
@@ -25,10 +25,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'brave_sim.decode.evaluation' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"brave_sim.decode.evaluation.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS, globals())

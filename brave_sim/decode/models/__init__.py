@@ -14,7 +14,7 @@ Names are imported on first use (PEP 562): the torch members load only when aske
 """
 from __future__ import annotations
 
-import importlib
+from brave_sim.lazy import lazy_exports
 
 _EXPORTS = {
     "ArtifactICA": "ica", "RFClassifier": "forest",
@@ -30,10 +30,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'brave_sim.decode.models' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"brave_sim.decode.models.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -21,11 +21,18 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
-from scipy.special import softmax as _softmax
 
 from brave_sim.decode.adaptation import SessionAdapter
 from brave_sim.decode.models.features import inverse_sqrt, window_covariances
 from brave_sim.interfaces import ACTION_OF_CLASS, Chunk, Decision
+
+
+def _softmax(x: np.ndarray, axis=None) -> np.ndarray:
+    """scipy.special.softmax's arithmetic, step for step (same bits), without its array-API dispatch."""
+    x = np.asarray(x)
+    shifted = np.exp(x - np.max(x, axis=axis, keepdims=True))
+    return shifted / np.sum(shifted, axis=axis, keepdims=True)
+
 
 IDLE_CLASSES = ("idle", "rest")
 ADAPTATIONS = (None, "meta", "recentre", "session")

@@ -243,6 +243,11 @@ class OnnxEnsemble:
         opts.intra_op_num_threads = n_threads
         opts.inter_op_num_threads = 1
         opts.log_severity_level = 3
+        # a small graph run once per decision beside the physics: no thread pool spin-waits
+        # between runs (the ops and their order are the same, so are the outputs)
+        opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        opts.add_session_config_entry("session.inter_op.allow_spinning", "0")
         if isinstance(model, (str, Path)):
             model = onnx.load(str(model))
         elif isinstance(model, bytes):

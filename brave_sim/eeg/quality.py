@@ -89,9 +89,10 @@ class QualityMonitor:
         intervals are also kept sorted, so the median is read, not recomputed, per chunk."""
         diffs, ordered = self._diffs, self._sorted_diffs
         if ts.size:
-            prev = [] if self._last_ts is None else [self._last_ts]
-            d = np.diff(np.concatenate([prev, ts]))
-            for value in d[d > 0].tolist():
+            times = ts.tolist()  # a few samples: Python float differences, the same as np.diff's
+            if self._last_ts is not None:
+                times.insert(0, float(self._last_ts))
+            for value in [b - a for a, b in zip(times, times[1:]) if b - a > 0]:
                 if len(diffs) == diffs.maxlen:
                     del ordered[bisect.bisect_left(ordered, diffs[0])]
                 diffs.append(value)

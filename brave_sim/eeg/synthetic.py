@@ -234,8 +234,15 @@ class EEGGenerator:
     def _drive(self, intents: np.ndarray) -> np.ndarray:
         """Imagery drive (2, n) of the left and right motor cortex, scaled by imagery quality."""
         q, ipsi = self.subject.imagery_quality, self.subject.ipsilateral_fraction
-        left, right = intents == "left", intents == "right"
-        return q * np.stack([right + ipsi * left, left + ipsi * right]).astype(float)
+        # per sample in Python floats, the same IEEE operations as the array expression
+        # q * stack([right + ipsi * left, left + ipsi * right]) (bools as 0.0 / 1.0)
+        rows = {"left": (q * (0.0 + ipsi * 1.0), q * (1.0 + ipsi * 0.0)),
+                "right": (q * (1.0 + ipsi * 0.0), q * (0.0 + ipsi * 1.0))}
+        rest = (q * (0.0 + ipsi * 0.0),) * 2
+        labels = intents.tolist()
+        if not labels:
+            return np.zeros((2, 0))
+        return np.array([rows.get(label, rest) for label in labels], float).T.copy()
 
     def generate(self, intents) -> np.ndarray:
         intents = np.asarray(intents, dtype=object)

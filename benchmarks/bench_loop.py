@@ -3,7 +3,9 @@
 For the demo scenario (grasp_synthetic.toml) with its real pipeline (synthetic EEG -> filters ->
 ICA -> the decoder bundle models/default, or --bundle), for the controller-only scenario
 (grasp_simulated_decoder.toml: the simulated decoder on synthetic EEG), and for that one with
-no EEG at all; then the twin's physics alone for the same simulated time (the floor).
+no EEG at all; then the twin's physics alone for the same simulated time (the floor: the arm at
+rest), and the same physics replaying each real-pipeline episode's own commands (the arm moving
+and touching as it did in the loop).
 Each episode is forced to run the full 60 s (linger). Prints medians over seeds of
 
 - wall: simulated s / wall s (what `summary.json` calls realtime_factor), and
@@ -47,6 +49,57 @@ def _physics_alone(dt: float, seconds: float = 60.0) -> tuple[float, float]:
         backend.command(start)
         backend.advance(0.01)
         backend.read()
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    backend.close()
+    return seconds / wall, seconds / cpu
+
+
+def _recorded(run) -> tuple[dict, list]:
+    """Run `run()` and return the MuJoCo back-end's constructor arguments and the sequence of
+    its command / advance calls (the loop's own arm traffic, to replay without the loop)."""
+    import numpy as np
+
+    from brave_sim.backends import mujoco_backend as mb
+
+    made, calls = {}, []
+    init, command, advance = mb.MujocoBackend.__init__, mb.MujocoBackend.command, mb.MujocoBackend.advance
+
+    def rec_init(self, *a, **kw):
+        made.clear()
+        calls.clear()
+        made.update(kw)
+        init(self, *a, **kw)
+
+    def rec_command(self, targets):
+        calls.append(("command", np.array(targets, dtype=float)))
+        command(self, targets)
+
+    def rec_advance(self, dt):
+        calls.append(("advance", float(dt)))
+        advance(self, dt)
+
+    mb.MujocoBackend.__init__, mb.MujocoBackend.command, mb.MujocoBackend.advance = rec_init, rec_command, rec_advance
+    try:
+        run()
+    finally:
+        mb.MujocoBackend.__init__, mb.MujocoBackend.command, mb.MujocoBackend.advance = init, command, advance
+    return made, calls
+
+
+def _physics_replayed(made: dict, calls: list) -> tuple[float, float]:
+    """The twin's physics alone for the same episode: a fresh back-end replays the loop's
+    commands and advances (one read after each), so the arm moves and touches as it did."""
+    from brave_sim.backends.mujoco_backend import MujocoBackend
+
+    backend = MujocoBackend(**made)
+    seconds = sum(v for kind, v in calls if kind == "advance")
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    for kind, value in calls:
+        if kind == "command":
+            backend.command(value)
+        else:
+            backend.advance(value)
+            backend.read()
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     backend.close()
     return seconds / wall, seconds / cpu
@@ -143,11 +196,14 @@ def main() -> None:
     print(f"60 s episodes, physics_dt {demo.task.physics_dt * 1000:g} ms, control period "
           f"{demo.control.control_period_s * 1000:g} ms, {args.seeds} seed(s), one core "
           f"[goal >= 30x]; rerun={'on' if args.rerun else 'off'}")
-    medians = {}
+    medians, replays = {}, []
     for label, scenario in configs:
         wall, cpu, lat50, lat99, outcome = [], [], [], [], []
         for seed in range(args.seeds):
             summary = _episode(run_episode, scenario, seed, args.rerun)
+            if label.startswith("real pipeline"):  # recorded again, untimed, then replayed
+                made, calls = _recorded(lambda: _episode(run_episode, scenario, seed, False))
+                replays.append(_physics_replayed(made, calls)[0])
             wall.append(summary["realtime_factor"])
             cpu.append(summary["sim_time_s"] / summary["loop_cpu_s"])
             lat50.append(summary["latency_ms"]["p50"] or 0.0)
@@ -170,6 +226,12 @@ def main() -> None:
     for label, wall in medians.items():
         print(f"ratio to physics alone ({label.split(':')[0]}): {wall / physics:.2f} "
               f"({wall:.1f}x / {physics:.1f}x) [goal for the real pipeline >= 0.5]")
+    if replays:
+        replayed = statistics.median(replays)
+        label = next(lbl for lbl in medians if lbl.startswith("real pipeline"))
+        print(f"physics alone replaying the real pipeline's own episodes (same commands, the arm moving "
+              f"and touching; median of {len(replays)}): wall {replayed:.1f}x; ratio of the real pipeline "
+              f"to it: {medians[label] / replayed:.2f}")
     print(f"load average now: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
 
 

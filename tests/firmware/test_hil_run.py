@@ -156,6 +156,15 @@ def test_unplugged_mid_run_the_loop_carries_on_and_reconnects(with_shadow, tmp_p
 
 def test_sim_and_serial_backends_receive_the_same_target_stream(mega, with_shadow, monkeypatch):
     made, streams, observe = with_shadow
+    init = SerialBackend.__init__
+
+    def without_keepalive(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        # a keep-alive resends the last targets when wall time stalls (a loaded test machine,
+        # while the run keeps simulated time): a frame the loop did not send, so not compared
+        self.keepalive_s = float("inf")
+
+    monkeypatch.setattr(SerialBackend, "__init__", without_keepalive)
     observe[0] = "shadow"                       # the user watches the twin: a deterministic path
     monkeypatch.setattr(episode, "WallClock", SimClock)  # and the run keeps simulated time
     scenario = load_scenario(SMOKE).with_overrides(task__timeout_s=6.0)

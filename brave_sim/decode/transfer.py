@@ -150,6 +150,8 @@ def choose_method(model, X_cal, y_cal, groups=None, methods=METHODS, folds: int 
     windows' probabilities; ties go to the earlier method in `methods` (put "none" first, so an
     adaptation must do better than the cohort model to be chosen). The test trials are never
     read. Returns (method, {method: {"accuracy", "hits", "n_trials"}})."""
+    from brave_sim.metrics.decisions import trial_vote
+
     methods = tuple(methods)
     if not methods:
         raise BraveError("choose_method needs at least one adaptation method.")
@@ -162,12 +164,9 @@ def choose_method(model, X_cal, y_cal, groups=None, methods=METHODS, folds: int 
         tr, te = fold != k, fold == k
         for m in methods:
             adapted = adapt(model, X_cal[tr], y[tr], m, groups=trial[tr], seed=seed, check=False, **adapt_kw)
-            uniq, inv = np.unique(trial[te], return_inverse=True)
-            summed = np.zeros((len(uniq), len(adapted.classes_)))
-            np.add.at(summed, inv, adapted.predict_proba(X_cal[te]))
-            decided = np.asarray(adapted.classes_).astype(str)[summed.argmax(1)]
+            uniq, decided = trial_vote(adapted.predict_proba(X_cal[te]), adapted.classes_, trial[te])
             truth = np.asarray([y[te][trial[te] == u][0] for u in uniq])
-            scores[m]["hits"] += int(np.sum(decided == truth))
+            scores[m]["hits"] += int(np.sum(decided.astype(str) == truth))
             scores[m]["n_trials"] += int(len(uniq))
     for s in scores.values():
         s["accuracy"] = s["hits"] / s["n_trials"]

@@ -20,7 +20,7 @@ _EXPORTS = {
     "bootstrap_interval": "episode", "cumulative_accuracy": "episode",
     "independent_decisions": "episode", "information_transfer_rate": "episode",
     "overshoot": "episode", "path_efficiency": "episode", "resample_curve": "episode",
-    "wilson_interval": "episode", "wolpaw_bits": "episode",
+    "wilson_interval": "episode", "wolpaw_bits": "episode", "trial_vote": "decisions",
 }
 
 __all__ = sorted(_EXPORTS)

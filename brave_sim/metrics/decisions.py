@@ -43,6 +43,15 @@ def decisions_from_events(events: list[dict]) -> tuple[np.ndarray, np.ndarray, n
     return np.asarray(t, float), np.asarray(decoded, dtype=object), np.asarray(intended, dtype=object)
 
 
+def trial_vote(proba, classes_, trial_ids) -> tuple[np.ndarray, np.ndarray]:
+    """(trial ids, decisions): each trial decided by the sum of its windows' probabilities
+    (columns in `classes_` order), as offline scoring and the calibration's choice both decide."""
+    uniq, inv = np.unique(trial_ids, return_inverse=True)
+    summed = np.zeros((len(uniq), np.shape(proba)[1]))
+    np.add.at(summed, inv, proba)
+    return uniq, np.asarray(classes_)[summed.argmax(1)]
+
+
 def _rest(label) -> bool:
     return str(label) in (REST, "rest")
 

@@ -109,7 +109,8 @@ def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ense
     """Train on `cohort`, adapt per test subject, score. Returns {subject: {model: trial and
     window predictions}} for `summarise`."""
     from brave_sim.decode.models.baselines import align_per_subject, alignment_matrix, make_csp_lda, make_ts_lr
-    from brave_sim.decode.evaluation.evaluate import _fit, _trial_vote
+    from brave_sim.decode.evaluation.evaluate import _fit
+    from brave_sim.metrics.decisions import trial_vote
 
     classes = tuple(cohort.classes)
     test_subjects = list(dict.fromkeys(map(str, test.subjects)))
@@ -149,7 +150,7 @@ def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ense
                                     ts_cohort.classes_)
         out[s] = {}
         for name, (p, cls) in proba.items():
-            uniq, trial_pred = _trial_vote(p, cls, t.trial_ids)
+            uniq, trial_pred = trial_vote(p, cls, t.trial_ids)
             out[s][name] = {"window_true": t.y.astype(str), "window_pred": np.asarray(cls)[p.argmax(1)].astype(str),
                             "trial_true": tst.labels[uniq].astype(str), "trial_pred": trial_pred.astype(str),
                             "n_calibration_trials": int(len(cal))}

@@ -17,6 +17,8 @@ from typing import Callable
 import mne
 import numpy as np
 from sklearn.metrics import accuracy_score, balanced_accuracy_score, cohen_kappa_score, confusion_matrix
+
+from brave_sim.metrics.decisions import trial_vote
 from sklearn.model_selection import StratifiedKFold
 
 from brave_sim.decode.models.baselines import align_per_subject, make_csp_lda, make_ts_lr
@@ -288,14 +290,6 @@ def score_predictions(y_true, y_pred, classes) -> dict:
     }
 
 
-def _trial_vote(proba, classes_, trial_ids):
-    """Trial decisions from the mean of its windows' probabilities (for the trial accuracy)."""
-    uniq, inv = np.unique(trial_ids, return_inverse=True)
-    summed = np.zeros((len(uniq), proba.shape[1]))
-    np.add.at(summed, inv, proba)
-    return uniq, np.asarray(classes_)[summed.argmax(1)]
-
-
 def time_single_window(estimator, X: np.ndarray, repeats: int = 30) -> dict:
     """Median and p99 milliseconds of predict_proba on ONE window (as online)."""
     times = []
@@ -444,7 +438,7 @@ def evaluate(trials: TrialSet, models: dict[str, ModelFactory] | None = None, pr
         y, pred, trial = np.concatenate(c["y"]), np.concatenate(c["pred"]), np.concatenate(c["trial"])
         proba = np.concatenate(c["proba"])
         entry = {"available": True, **score_predictions(y, pred, classes)}
-        uniq, trial_pred = _trial_vote(proba, c["classes_"], trial)
+        uniq, trial_pred = trial_vote(proba, c["classes_"], trial)
         entry["trial_accuracy"] = float(np.mean(trial_pred == trials.labels[uniq]))
         trial_subject = np.asarray(trials.subjects)[uniq]
         trial_hit = trial_pred == trials.labels[uniq]

@@ -137,9 +137,13 @@ def _transfer_fold(cohort: TrialSet, calibration: TrialSet, test: TrialSet, ense
             if method == SELECTED:
                 pick, cv = choose_method(ensemble, Xc, c.y, groups=c.trial_ids, seed=seed)
                 chosen = {"method": pick, "cross_validation": cv}
-                model = adapt(ensemble, Xc, c.y, pick, groups=c.trial_ids, seed=seed)
+                if ensemble_name(pick) in proba:   # that method's adapted model is scored already
+                    proba[ensemble_name(method)] = proba[ensemble_name(pick)]
+                    continue
+                method_to_fit = pick
             else:
-                model = adapt(ensemble, Xc, c.y, method, groups=c.trial_ids, seed=seed)
+                method_to_fit = method
+            model = adapt(ensemble, Xc, c.y, method_to_fit, groups=c.trial_ids, seed=seed)
             proba[ensemble_name(method)] = (model.predict_proba(Xt), model.classes_)
         for name, make in (("ts_lr_calibration", lambda: make_ts_lr(seed=seed)),
                            ("csp_lda_calibration", make_csp_lda)):

@@ -198,3 +198,18 @@ class GraspJudge(Protocol):
     """A back-end that sees the object (the twin) and judges the grasp itself."""
 
     def task_status(self) -> dict: ...
+
+
+@runtime_checkable
+class CandidateVision(Protocol):
+    """A back-end that sees where a goal-selection task's candidates stand (the twin)."""
+
+    def candidate_positions(self) -> np.ndarray: ...
+
+
+@runtime_checkable
+class ArmDriver(Protocol):
+    """A control design that sets the arm's targets itself (goal selection's autonomy) from
+    where ruckig's command is, instead of the HITL law's."""
+
+    def drive(self, t: float, position: np.ndarray) -> np.ndarray: ...

@@ -105,6 +105,7 @@ def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_
         "voice_commands": voice.commands,
         # a live input device that stopped (brave_sim.voice.live): no words heard until it came back
         "voice_faults": voice.faults,
+        **({"voice_outside_vocabulary": voice.outside_heard} if voice.outside else {}),
         **nudge_summary(controller.nudge_log, sc.control.kh, sc.control.nudge_halving),
         "mode_switches": events.count("mode"),
         "rejections": sum(1 for c in corrections if not c.accepted),
@@ -122,6 +123,15 @@ def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_
     design = getattr(control, "design", None)
     if design is not None and design.name != "discrete":  # discrete: the summary as before
         summary["control_design"] = dict(design=design.name, **design.summary())
+    goal = getattr(task, "goal", None)
+    if goal is not None and design is not None and design.name == "goal_select":
+        from brave_sim.metrics.selection import selection_summary
+
+        share = design.travel.decoder_share  # the autonomy moved the arm: who chose where to
+        summary["travel_rad"] = design.travel.as_dict()
+        summary["decoder_travel_share"] = round(share, 6) if np.isfinite(share) else None
+        summary["goal_selection"] = selection_summary(goal, len(design.plans), design.proposals,
+                                                      summary["success"])
     stats = getattr(backend, "stats", None)
     if callable(stats):
         from brave_sim.record import jsonable

@@ -30,6 +30,10 @@ class TaskConfig(Section):
     physics_dt: float = Field(0.005, gt=0, le=0.01)
     #: after success, keep running this long (shows the hold), within timeout_s; 0 ends at once
     linger_s: float = Field(0.0, ge=0, le=60)
+    #: objects on the table: 1, or a goal selection among 2-4 cups (one of them the goal,
+    #: drawn per episode; lifting another fails): the task that control.design = "goal_select"
+    #: is built for
+    candidates: int = Field(1, ge=1, le=4)
 
 
 class EEGConfig(Section):
@@ -43,6 +47,9 @@ class EEGConfig(Section):
     #: of the cohort a decoder bundle was trained on.
     cohort_seed: Optional[int] = Field(None, ge=0)
     filter: bool = True
+    #: intent-replay: play each movement trial from this long after its cue (brain-only input:
+    #: the first second after an EEGMMIDB cue holds the eyes following the target)
+    replay_movement_from_s: float = Field(0.0, ge=0, le=10)
     band: tuple[float, float] = (0.5, 45.0)
     notch: Optional[float] = Field(50.0, gt=0)
     _spec: SourceSpec = PrivateAttr()

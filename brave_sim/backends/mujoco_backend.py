@@ -21,14 +21,15 @@ class MujocoBackend(ArmBackend):
     name = "sim"
 
     def __init__(self, object: str = "cup", seed: int = 0, physics_dt: float = 0.002,
-                 time_limit: float = 60.0):
+                 time_limit: float = 60.0, candidates: int = 1):
         if not 0.0 < float(physics_dt) <= 0.01:
             raise BraveError(f"physics_dt must be between 0 and 0.01 s, got {physics_dt}.")
         self.object = object
         self.seed = int(seed)
         self.physics_dt = float(physics_dt)
         self.time_limit = float(time_limit)
-        self._physics: ArmPhysics = load_physics(object)
+        self.candidates = int(candidates)
+        self._physics: ArmPhysics = load_physics(object, choice=self.candidates > 1)
         self._physics.model.opt.timestep = self.physics_dt
         self._ctrl_range = self._physics.ctrl_ranges()
         self._ctrl_low, self._ctrl_high = self._ctrl_range[:, 0].copy(), self._ctrl_range[:, 1].copy()
@@ -42,7 +43,7 @@ class MujocoBackend(ArmBackend):
         if seed is not None:
             self.seed = int(seed)
         if not hasattr(self, "_task"):
-            self._task = GraspTask(time_limit=self.time_limit, random=self.seed)
+            self._task = GraspTask(time_limit=self.time_limit, random=self.seed, candidates=self.candidates)
         self._task.random.seed(self.seed)  # same task object: callers may hold it
         with self._physics.reset_context():
             self._task.initialize_episode(self._physics)
@@ -56,6 +57,10 @@ class MujocoBackend(ArmBackend):
     @property
     def task(self) -> GraspTask:
         return self._task
+
+    def candidate_positions(self) -> np.ndarray:
+        """Where the goal-selection task's candidates are now, in yaw order (the twin's vision)."""
+        return self._task.candidate_positions(self._physics)
 
     def task_status(self) -> dict:
         """The grasp verdict: {success, failed, reason, lifted_height, held_s, ...}."""

@@ -5,7 +5,7 @@ brave_sim.scenario assembles them into `Scenario`; code that reads a kind's key 
 the kind (`sc.decoder.kind == "bundle"`, `sc.control.design == "velocity"`).
 """
 from brave_sim.config.control import (
-    CONTROL_KINDS, ControlConfig, DiscreteControl, VelocityControl, VoiceGatedControl,
+    CONTROL_KINDS, ControlConfig, DiscreteControl, GoalSelectControl, VelocityControl, VoiceGatedControl,
 )
 from brave_sim.config.decoder import (
     DECODER_KINDS, BundleDecoder, DecoderConfig, SimulatedConfusionDecoder, SimulatedTemporalDecoder,
@@ -21,5 +21,5 @@ KINDS = {k.section: k for k in (DECODER_KINDS, VOICE_KINDS, CONTROL_KINDS)}
 __all__ = [
     "KINDS", "BundleDecoder", "ControlConfig", "DecoderConfig", "DiscreteControl", "MeasuredVoice",
     "NoVoice", "SimulatedConfusionDecoder", "SimulatedTemporalDecoder", "SimulatedVoice", "SpeechOptions", "SpeechVoice",
-    "UserConfig", "VelocityControl", "VoiceConfig", "VoiceGatedControl",
+    "GoalSelectControl", "UserConfig", "VelocityControl", "VoiceConfig", "VoiceGatedControl",
 ]

@@ -3,7 +3,9 @@ output into the law's a(t) (brave_sim/control/designs.py), one model per design:
 
 - `DiscreteControl` ("discrete"): the 3-class label;
 - `VoiceGatedControl` ("voice_gated"): left vs right while a voice word holds the gate open;
-- `VelocityControl` ("velocity"): a continuous speed from p(right) - p(left).
+- `VelocityControl` ("velocity"): a continuous speed from p(right) - p(left);
+- `GoalSelectControl` ("goal_select"): shared autonomy, the decoder's accumulated evidence
+  chooses one of the task's candidates and the arm grasps it (brave_sim/control/goal_selection.py).
 """
 from __future__ import annotations
 
@@ -74,7 +76,25 @@ class VelocityControl(_Control):
     evidence_leak: float = Field(0.0, ge=0, lt=1)
 
 
-CONTROL_KINDS = Kinds("control", {"design": (("discrete", "voice_gated", "velocity"), "discrete")},
-                      lambda values: values["design"], DiscreteControl, VoiceGatedControl, VelocityControl)
-#: the type of `Scenario.control`: one of the three designs
+class GoalSelectControl(_Control):
+    TAG = "goal_select"
+    LABEL = "design = 'goal_select'"
+
+    design: Literal["goal_select"] = "goal_select"
+    #: |accumulated log(p_left / p_right)| that chooses a side; unset: the wearer's own, from the
+    #: bundle's calibration (manifest `selection.tradeoff`) at selection_rest_budget
+    selection_threshold: Optional[float] = Field(None, gt=0, le=100)
+    #: threshold from the bundle: the most bits per minute among those whose false selections
+    #: at rest stayed within this many a minute on the calibration session
+    selection_rest_budget: float = Field(1.0, ge=0, le=60)
+    #: one decision's log-ratio is clipped to +-this (no single window decides alone)
+    evidence_clip: float = Field(2.0, gt=0, le=20)
+    #: evidence counts from this long after the set in play changed (the wearer sees the change)
+    selection_dead_s: float = Field(0.5, ge=0, le=10)
+
+
+CONTROL_KINDS = Kinds("control", {"design": (("discrete", "voice_gated", "velocity", "goal_select"), "discrete")},
+                      lambda values: values["design"], DiscreteControl, VoiceGatedControl, VelocityControl,
+                      GoalSelectControl)
+#: the type of `Scenario.control`: one of the four designs
 ControlConfig = CONTROL_KINDS.type

@@ -68,6 +68,9 @@ class UserConfig(Section):
     #: short ones too) on one target has not brought the joint a tolerance closer, travel to it
     #: by voice nudges (0: imagery every time)
     imagery_tries: int = Field(0, ge=0, le=100)
+    #: goal selection (control.design = "goal_select", brave_sim/sim/choosing_user.py): the word
+    #: that confirms a proposed goal ("go" or "yes"; "no" undoes one)
+    confirm_word: Literal["go", "yes"] = "go"
 
     @model_validator(mode="after")
     def _check_reject(self):

@@ -20,6 +20,9 @@ from brave_sim.config._kinds import KindSection, Kinds, Section
 
 class _Voice(KindSection):
     word_s: float = Field(0.6, gt=0, le=5)
+    #: the wearer's vocabulary holds the direction words (up, down, left, right); false: the
+    #: brain-needing tasks', where a word heard as one of them is no command
+    directions: bool = True
 
 
 class SimulatedVoice(_Voice):

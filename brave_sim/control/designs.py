@@ -28,7 +28,7 @@ import math
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import Decision
 
-DESIGNS = ("discrete", "voice_gated", "velocity")
+DESIGNS = ("discrete", "voice_gated", "velocity", "goal_select")
 
 
 def _direction(label_sign: float) -> str:
@@ -185,10 +185,27 @@ def gate_margin_of(decoder, leak: float, rest_budget: float, origin: str = "scen
     return float(pick["margin"])
 
 
-def make_design(control, decoder, events=None, origin: str = "scenario"):
-    """The design a scenario's [control] table names, for one episode."""
+def make_design(control, decoder, events=None, origin: str = "scenario", *, scene=None):
+    """The design a scenario's [control] table names, for one episode (`scene`: what
+    goal_select needs of the twin, a GoalScene)."""
     if control.design == "discrete":
         return Discrete()
+    if control.design == "goal_select":
+        from brave_sim.control.goal_selection import GoalSelect, selection_threshold_of
+
+        if scene is None or len(scene.plans) < 2:
+            raise BraveError(f"{origin}: control.design = 'goal_select' needs task.candidates >= 2 "
+                             "and the twin (the simulated back-end or a shadow twin) to see them.")
+        threshold = control.selection_threshold
+        if threshold is None and control.ka > 0:
+            threshold = selection_threshold_of(decoder, control.selection_rest_budget, origin)
+            if threshold is None:
+                raise BraveError(f"{origin}: control.design = 'goal_select' needs control.selection_threshold, "
+                                 "or a decoder bundle whose manifest holds a calibrated selection trade-off "
+                                 "(python -m research.study.selection_thresholds writes one).")
+        return GoalSelect(scene.plans, scene.plan_targets, scene.start, threshold or 1.0,
+                          clip=control.evidence_clip, dead_s=control.selection_dead_s,
+                          use_decoder=control.ka > 0, events=events)
     if control.design == "voice_gated":
         margin = control.gate_margin
         if margin is None:

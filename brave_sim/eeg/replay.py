@@ -94,12 +94,15 @@ class IntentReplaySource:
     `recordings`: paths or MNE Raws (mapped to `ch_names`, resampled to `sfreq`); `label_map`
     maps annotation names to classes (EEGMMIDB T0/T1/T2 and MI-OpenBCI by default). Each class
     plays its trials in recorded order, cycling (or shuffled with `shuffle=True`). An intent with
-    no trials plays "idle" (or the first class there is), logged once.
+    no trials plays "idle" (or the first class there is), logged once. `movement_from_s` > 0
+    plays each movement trial (not "idle") from that long after its cue: brain-only input, where
+    the first second after a cue holds the eyes following the target on the screen.
     """
 
     def __init__(self, recordings, clock, label_map: dict[str, str] | None = None,
                  crossfade_s: float = 0.25, ch_names=CYTON_DAISY_CHANNELS, sfreq: float = 125.0,
-                 chunk: int = 1, shuffle: bool = False, seed: int = 0, name: str = "intent-replay"):
+                 chunk: int = 1, shuffle: bool = False, seed: int = 0, name: str = "intent-replay",
+                 movement_from_s: float = 0.0):
         if not isinstance(recordings, (list, tuple)):
             recordings = [recordings]
         raws = [_as_raw(r, ch_names, sfreq) for r in recordings]
@@ -110,9 +113,12 @@ class IntentReplaySource:
         self.info = SourceInfo(names.pop(), rates.pop(), "uV", name)
         self.data = [(r.get_data() * 1e6).astype(np.float64) for r in raws]
         self.trials: dict[str, list[tuple[int, int, int]]] = {}
+        skip = int(round(float(movement_from_s) * self.info.sfreq))
         for k, raw in enumerate(raws):
             for tr in labelled_trials(raw, label_map or DEFAULT_LABEL_MAP):
-                self.trials.setdefault(tr.label, []).append((k, tr.start, tr.stop))
+                start = tr.start + (skip if tr.label != "idle" else 0)
+                if start < tr.stop:
+                    self.trials.setdefault(tr.label, []).append((k, start, tr.stop))
         if not self.trials:
             raise BraveError("no labelled trials in the recordings (check the annotation names "
                              "and the label map)")

@@ -56,7 +56,8 @@ def make_source(spec: "str | SourceSpec", clock, seed: int = 0, subject: int = 0
         src = IntentReplaySource(list(spec.files), clock, label_map=kw.pop("label_map", None),
                                  crossfade_s=kw.pop("crossfade_s", 0.25),
                                  ch_names=kw.pop("ch_names", CYTON_DAISY_CHANNELS), sfreq=sfreq,
-                                 shuffle=kw.pop("shuffle", False), seed=seed)
+                                 shuffle=kw.pop("shuffle", False), seed=seed,
+                                 movement_from_s=kw.pop("movement_from_s", 0.0))
     elif kind == "lsl":
         from brave_sim.eeg.lsl import LSLSource
 

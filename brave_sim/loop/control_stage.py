@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from brave_sim.control.hitl import MODES
-from brave_sim.interfaces import Answer, Correction
+from brave_sim.interfaces import Answer, ArmDriver, Correction
 
 
 class ControlStage:
@@ -21,6 +21,7 @@ class ControlStage:
         self.controller, self.smoother, self.events, self.recorder = controller, smoother, events, recorder
         #: the control design (brave_sim.control.designs): hears every word (a voice gate)
         self.design = design
+        self._drives = isinstance(design, ArmDriver)
         self.intents: list[str] = []  # the user's intent at each decision the controller stepped
 
     @property
@@ -58,7 +59,11 @@ class ControlStage:
         if self.recorder is not None:
             self.recorder.text(t, "control/events", f"{answer.kind}: {command.word}")
 
-    def command(self) -> tuple[np.ndarray, np.ndarray]:
-        """The controller's targets and ruckig's next smoothed positions toward them."""
-        targets = self.controller.targets
+    def command(self, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """The controller's targets (a design that drives the arm itself, goal selection: its
+        own) and ruckig's next smoothed positions toward them."""
+        if self._drives:
+            targets = self.design.drive(t, self.smoother.position)
+        else:
+            targets = self.controller.targets
         return targets, self.smoother.update(targets)

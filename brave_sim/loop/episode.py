@@ -17,9 +17,9 @@ from brave_sim.loop.arm_stage import ArmStage
 from brave_sim.loop.control_stage import ControlStage
 from brave_sim.loop.decision_stage import DecisionStage
 from brave_sim.loop.eeg_stage import EEGStage
-from brave_sim.loop.parts import (decoder_name, grasp_plan_for, joint_limits_for, make_backend, make_controller,
-                                  make_decoder, make_eeg_source, make_filter, make_frames, make_recorder,
-                                  make_user, make_voice)
+from brave_sim.loop.parts import (decoder_name, goal_scene_for, grasp_plan_for, joint_limits_for, make_backend,
+                                  make_controller, make_decoder, make_eeg_source, make_filter, make_frames,
+                                  make_recorder, make_user, make_voice)
 from brave_sim.loop.task_stage import TaskStage
 from brave_sim.loop.voice_stage import VoiceStage
 from brave_sim.record import EpisodeRecording, EventLog
@@ -91,30 +91,33 @@ class _Episode:
         self.decoder = make_decoder(sc, self.rng_decoder)
         filt = make_filter(sc, self.source, self.decoder)
         self.voice = make_voice(sc, self.rng_voice, self.clock, self.seed)
-        user = make_user(sc, plan, self.voice, self.rng_user)
+        scene = goal_scene_for(self.backend, sc)
+        self.design = make_design(sc.control, self.decoder, self.events, f"scenario {sc.name!r}", scene=scene)
+        user = make_user(sc, plan, self.voice, self.rng_user, self.design, scene)
         controller, smoother = make_controller(sc, limits, self.backend.read().positions)
         self.recorder = make_recorder(sc, self.out, self.source, self.seed)
         self.frames = make_frames(sc, self.out, self.backend, self.video)
 
         ev, rec = self.events, self.recorder
-        self.design = make_design(sc.control, self.decoder, ev, f"scenario {sc.name!r}")
         self.eeg_in = EEGStage(self.source, filt, ev, rec, sc.record.eeg)
         info = self.source.info if self.source is not None else None
         self.decisions = DecisionStage(self.decoder, ev, rec, adapting=sc.decoder.adapt and info is not None,
                                        simulated=sc.decoder.kind == "simulated", threshold=sc.decoder.threshold,
                                        design=self.design, n_channels=len(info.ch_names) if info else 0,
                                        sfreq=info.sfreq if info else 0.0)
-        self.voice_in = VoiceStage(self.voice, ev, rec)
+        self.voice_in = VoiceStage(self.voice, ev, rec, outside=() if sc.voice.directions else ("nudge",))
         self.control = ControlStage(controller, smoother, ev, rec, self.design)
         self.arm = ArmStage(self.backend, ev)
-        self.task = TaskStage(user, self.backend, ev, sc.task.timeout_s, sc.task.linger_s)
+        self.task = TaskStage(user, self.backend, ev, sc.task.timeout_s, sc.task.linger_s,
+                              goal=None if scene is None else scene.target)
         self.recording = EpisodeRecording(ev, rec, self.frames, arm_rate_hz=sc.record.arm_rate_hz,
                                           arm_events_hz=sc.record.arm_events_hz,
                                           video_fps=sc.record.video_fps, shadow=self.backend_kind != "sim")
         self.decisions_due = Every(1.0 / sc.control.decision_rate_hz, skip_missed=True)
         ev.log({"event": "start", "t": 0.0, "scenario": sc.name, "seed": self.seed,
                 "backend": self.backend_kind, "decoder": decoder_name(self.decoder, self.sc),
-                "user": USER_NAME, "plan": plan})
+                "user": getattr(user, "name", USER_NAME), "plan": plan,
+                **({} if scene is None else {"candidates": len(scene.plans), "goal": scene.target})})
 
     # ------------------------------------------------------------ the loop
     def run(self) -> dict:
@@ -186,7 +189,7 @@ class _Episode:
                 self.control.step(self.decision, intent)
         if self.recording.recorder is not None:  # the mode on the rerun timeline
             self.recording.follow_mode(t, self.control.mode, self.control.stopped, self.control.mode_index)
-        targets, smoothed = self.control.command()
+        targets, smoothed = self.control.command(t)
         self.arm.command(smoothed, dt)
         if self.clock.realtime:
             self.clock.sleep_until(t + dt)
@@ -202,7 +205,8 @@ class _Episode:
         summary = episode_summary(
             self.sc, seed=self.seed, backend_kind=self.backend_kind, backend=self.backend,
             decoder_name=decoder_name(self.decoder, self.sc),
-            voice_name=getattr(self.voice, "name", self.sc.voice.kind), user_name=USER_NAME,
+            voice_name=getattr(self.voice, "name", self.sc.voice.kind),
+            user_name=getattr(getattr(getattr(self, "task", None), "user", None), "name", USER_NAME),
             user_phase=self.task.user.phase, eeg=self.eeg_in, decisions=self.decisions, voice=self.voice_in,
             control=self.control, task=self.task, events=self.events, sim_time=self.t, error=self.error,
             wall_s=wall, setup_s=wall if self.setup_s is None else self.setup_s,

@@ -16,6 +16,7 @@ import numpy as np
 from brave_sim.clock import Clock
 from brave_sim.control import JointLimits
 from brave_sim.errors import BraveError
+from brave_sim.interfaces import CandidateVision
 from brave_sim.scenario import Scenario
 from brave_sim.sim.decoder_model import SimulatedDecoder, default_confusion
 from brave_sim.sim.voice_model import MeasuredVoiceChannel, SimulatedVoiceChannel, load_voice_rates
@@ -41,7 +42,8 @@ def make_backend(kind: str, scenario: Scenario, seed: int, port: str | None = No
         mod = _need("brave_sim.backends.mujoco_backend", "the MuJoCo back-end")
         return mod.MujocoBackend(object=scenario.task.object, seed=seed,
                                  physics_dt=scenario.task.physics_dt,
-                                 time_limit=scenario.task.timeout_s + 1.0)
+                                 time_limit=scenario.task.timeout_s + 1.0,
+                                 candidates=scenario.task.candidates)
     if kind == "serial":
         if not port:
             raise BraveError("--backend serial needs --port (e.g. /dev/ttyACM0).")
@@ -64,6 +66,8 @@ def make_eeg_source(scenario: Scenario, clock: Clock, seed: int):
     spec = spec.with_files(scenario.resolve)
     mod = _need("brave_sim.eeg.sources", "the EEG sources")
     options = {}
+    if spec.kind == "intent-replay" and scenario.eeg.replay_movement_from_s > 0:
+        options["movement_from_s"] = scenario.eeg.replay_movement_from_s
     if spec.kind == "synthetic" and scenario.eeg.cohort_seed is not None:
         synthetic = _need("brave_sim.eeg.synthetic", "the synthetic EEG cohort")
         options["params"] = synthetic.cohort_member(scenario.eeg.subject, scenario.eeg.cohort_seed)
@@ -224,19 +228,51 @@ def grasp_plan_for(backend, scenario: Scenario, seed: int) -> tuple[dict, object
     return kin.grasp_plan(twin.physics), twin
 
 
-def make_user(scenario: Scenario, plan: dict, voice, rng: np.random.Generator):
-    """The simulated user (a model) aiming for `plan`, speaking into `voice` (None: nowhere)."""
+class GoalScene:
+    """What the goal-selection design knows of the twin's scene: a grasp plan per candidate (in
+    yaw order), the stage targets of a plan, the arm's start pose; and, for the user model and
+    the summary only, which candidate is the goal."""
+
+    def __init__(self, plans: list[dict], plan_targets, start: np.ndarray, target: int):
+        self.plans, self.plan_targets, self.start, self.target = plans, plan_targets, start, int(target)
+
+
+def goal_scene_for(backend, scenario: Scenario) -> GoalScene | None:
+    """The candidates of a goal-selection task as the twin sees them (the simulated arm's own
+    physics or a real arm's shadow twin); None for a one-object task."""
+    if scenario.task.candidates < 2:
+        return None
+    twin = backend if isinstance(backend, CandidateVision) else getattr(backend, "shadow", None)
+    if not isinstance(twin, CandidateVision):
+        raise BraveError("task.candidates > 1 needs a twin that sees the candidates (the simulated "
+                         "back-end, or the serial one with its shadow twin).")
+    kin = _need("brave_sim.sim.kinematics", "the twin's grasp planner")
+    plans = [kin.grasp_plan(twin.physics, position) for position in twin.candidate_positions()]
+    return GoalScene(plans, kin.plan_targets, np.asarray(backend.read().positions, float).copy(),
+                     twin.task.target_index)
+
+
+def make_user(scenario: Scenario, plan: dict, voice, rng: np.random.Generator, design=None,
+              scene: GoalScene | None = None):
+    """The simulated user (a model) aiming for `plan`, speaking into `voice` (None: nowhere);
+    under goal selection the choosing user (a model) who wants `scene.target`."""
     from brave_sim.sim.user import SimulatedUser, UserSettings
     from brave_sim.loop.voice_stage import Mute
 
     sc = scenario
+    if sc.control.design == "goal_select":
+        from brave_sim.sim.choosing_user import ChoosingUser
+
+        settings = UserSettings(**sc.user.model_dump(), word_s=sc.voice.word_s)
+        return ChoosingUser(scene.target, design, voice if voice is not None else Mute(), settings,
+                            imagines=sc.control.ka > 0)
     return SimulatedUser(plan, voice if voice is not None else Mute(),
                          UserSettings(**sc.user.model_dump(),
                                       drive_speed_rad_s=sc.control.ka * sc.control.decision_rate_hz,
                                       nudge_step_rad=sc.control.kh,
                                       # a changing step: judged from what the arm shows
                                       step_from_arm=sc.control.nudge_halving,
-                                      word_s=sc.voice.word_s),
+                                      word_s=sc.voice.word_s, directions=sc.voice.directions),
                          rng)
 
 

@@ -15,8 +15,10 @@ from brave_sim.sim.user import Observation
 class TaskStage:
     """The user model's turn and the grasp's outcome for one episode."""
 
-    def __init__(self, user, backend, events, timeout_s: float, linger_s: float):
+    def __init__(self, user, backend, events, timeout_s: float, linger_s: float, goal: int | None = None):
         self.user, self.backend, self.events = user, backend, events
+        #: goal selection: which candidate (yaw order) the user wants (None: one object)
+        self.goal = goal
         self.timeout_s, self.linger_s = timeout_s, linger_s
         self.intent = "idle"  # what the user imagines now
         self.time_to_grasp: float | None = None

@@ -13,8 +13,12 @@ from brave_sim.interfaces import Command, DeviceEvents
 class VoiceStage:
     """Polls the voice channel and logs what it heard."""
 
-    def __init__(self, channel, events, recorder=None):
+    def __init__(self, channel, events, recorder=None, outside: tuple[str, ...] = ()):
         self.channel, self.events, self.recorder = channel, events, recorder
+        #: command kinds outside the wearer's vocabulary (voice.directions = false: "nudge"):
+        #: a word heard as one of them is no command, logged and counted as such
+        self.outside = tuple(outside)
+        self.outside_heard = 0
         self.commands = 0  # words heard, for the summary
         self.faults = 0  # live input device faults, for the summary
         self._device = channel is not None and isinstance(channel, DeviceEvents)
@@ -25,7 +29,15 @@ class VoiceStage:
         if self._device:
             for event in self.channel.events():
                 self._device_event(event)
-        return self.channel.poll(t)
+        heard = self.channel.poll(t)
+        if self.outside and heard:
+            kept = [c for c in heard if c.kind not in self.outside]
+            for c in heard:
+                if c.kind in self.outside:
+                    self.outside_heard += 1
+                    self.events.log({"event": "voice_outside_vocabulary", "t": t, "word": c.word})
+            heard = kept
+        return heard
 
     def _device_event(self, event: dict) -> None:
         self.events.log(event)

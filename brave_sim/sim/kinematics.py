@@ -53,8 +53,9 @@ def elbow_for_palm_height(physics, base: float, height: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def grasp_plan(physics) -> dict:
-    """Joint targets for grasping the object where it now is.
+def grasp_plan(physics, position=None) -> dict:
+    """Joint targets for grasping the object where it now is (`position`: an upright object
+    like it standing there instead, e.g. another candidate of a goal-selection scene).
 
     Returns {"base": yaw toward the object, "elbow_reach": elbow angle with the open hand around
     the object, "elbow_lift": elbow angle that lifts it LIFT_HEIGHT_M, "fingers_closed": the 5
@@ -62,9 +63,13 @@ def grasp_plan(physics) -> dict:
     "fingers_open": 5 zeros, "elbow_home": a safe carrying angle}. Plain floats and lists, so
     the plan can be logged as JSON.
     """
-    obj = physics.object_position()
+    if position is None:
+        obj = physics.object_position()
+        top = physics.object_top_height()
+    else:
+        obj = np.asarray(position, float)
+        top = float(obj[2]) + physics.object_rest_height
     base = math.atan2(obj[1], obj[0])
-    top = physics.object_top_height()
     reach = elbow_for_palm_height(physics, base, top + PALM_CLEARANCE_M)
     lift = elbow_for_palm_height(physics, base, top + PALM_CLEARANCE_M + LIFT_HEIGHT_M)
     return {

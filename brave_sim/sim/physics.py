@@ -69,6 +69,10 @@ class ArmPhysics(dm_mujoco.Physics):
         obj_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == obj_body}
         arm_geoms = {g for g in range(m.ngeom) if m.geom_contype[g] & 2 and m.geom_bodyid[g] != 0}
         obj_jnt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object")
+        # the other candidates of a goal-selection scene (scene_cup_choice.xml), in name order
+        distractors = sorted((mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b), b) for b in range(m.nbody)
+                             if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith("distractor_"))
+        distractor_jnts = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name) for name, _ in distractors]
         return {
             "qpos": np.array([m.jnt_qposadr[j] for j in jid]),
             "qvel": np.array([m.jnt_dofadr[j] for j in jid]),
@@ -84,6 +88,9 @@ class ArmPhysics(dm_mujoco.Physics):
             "object_top": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "object_top"),
             "object_bottom": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "object_bottom"),
             "table_geom": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "table"),
+            "distractor_bodies": [b for _, b in distractors],
+            "distractor_qpos": [int(m.jnt_qposadr[j]) for j in distractor_jnts],
+            "distractor_qvel": [int(m.jnt_dofadr[j]) for j in distractor_jnts],
         }
 
     @cached_property
@@ -158,6 +165,27 @@ class ArmPhysics(dm_mujoco.Physics):
         self.data.qpos[a:a + 3] = (xy[0], xy[1], self.object_rest_height)
         self.data.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         v = self._index["object_qvel"]
+        self.data.qvel[v:v + 6] = 0.0
+
+    # ------------------------------------------------------------ other candidates
+    @property
+    def distractor_count(self) -> int:
+        """How many other graspable objects the scene holds (0 but in a goal-selection scene)."""
+        return len(self._index["distractor_bodies"])
+
+    def distractor_positions(self) -> np.ndarray:
+        """(distractor_count, 3) world positions of the other objects' centres (m)."""
+        return self.data.ptr.xpos[self._index["distractor_bodies"]].copy()
+
+    def distractor_heights(self) -> np.ndarray:
+        """How far each other object is lifted above its upright rest (they match "object")."""
+        return self.distractor_positions()[:, 2] - self.object_rest_height
+
+    def set_distractor_pose(self, k: int, xy, yaw: float = 0.0) -> None:
+        """Stand distractor k upright at table position `xy`, turned by `yaw`, at rest."""
+        a, v = self._index["distractor_qpos"][k], self._index["distractor_qvel"][k]
+        self.data.qpos[a:a + 3] = (xy[0], xy[1], self.object_rest_height)
+        self.data.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         self.data.qvel[v:v + 6] = 0.0
 
     # ------------------------------------------------------------ contacts
@@ -274,13 +302,25 @@ class ArmPhysics(dm_mujoco.Physics):
             mujoco.mj_step(self.model.ptr, self.data.ptr, nstep=int(n))
 
 
-def scene_path(object: str = "cup"):
-    """The MJCF file of the grasp scene holding `object`."""
+#: objects a goal-selection scene (several candidates) is built for
+CHOICE_OBJECTS: tuple[str, ...] = ("cup",)
+#: most candidates a goal-selection scene holds ("object" and three distractors)
+MAX_CANDIDATES = 4
+
+
+def scene_path(object: str = "cup", choice: bool = False):
+    """The MJCF file of the grasp scene holding `object` (`choice`: and its distractors)."""
     if object not in OBJECTS:
         raise BraveError(f"unknown object {object!r}: choose one of {', '.join(OBJECTS)}.")
+    if choice:
+        if object not in CHOICE_OBJECTS:
+            raise BraveError(f"task.candidates > 1 needs object = {' or '.join(map(repr, CHOICE_OBJECTS))} "
+                             f"(no goal-selection scene holds {object!r}s).")
+        return MJCF_DIR / f"scene_{object}_choice.xml"
     return MJCF_DIR / f"scene_{object}.xml"
 
 
-def load_physics(object: str = "cup") -> ArmPhysics:
-    """The arm on its stand at the table with `object` ("cup" or "box") in front of it."""
-    return ArmPhysics.from_xml_path(str(scene_path(object)))
+def load_physics(object: str = "cup", choice: bool = False) -> ArmPhysics:
+    """The arm on its stand at the table with `object` ("cup" or "box") in front of it;
+    `choice`: with the goal-selection scene's other candidates beside it."""
+    return ArmPhysics.from_xml_path(str(scene_path(object, choice)))

@@ -28,6 +28,11 @@ KNOCKED_OVER_RAD = 1.0    # an object tilted this far has been knocked over
 PLACE_YAW_RAD = 0.9       # objects are placed within +-this of straight ahead ...
 PLACE_RADIAL_M = 0.008    # ... and within +-this of the hand's reach radius
 STATUS_DT = 0.01          # how often a back-end updates the verdict (s)
+# a goal-selection task (candidates > 1) places every candidate at the reach radius ...
+CHOICE_YAW_RAD = 1.2      # ... within +-this of straight ahead,
+CHOICE_MIN_YAW_RAD = 0.3  # ... none straight ahead (no pose at the home base angle reaches one),
+CHOICE_SPACING_RAD = 0.55 # ... and this far apart (the open hand lowered on one misses the next)
+PARKED_XY = ((-0.2, 0.30), (-0.2, -0.30), (-0.12, 0.38))  # unused distractors: behind the stand
 
 
 class _SuiteStyleTask(control.Task):
@@ -60,8 +65,13 @@ class GraspTask(_SuiteStyleTask):
     """Lift the object at least 5 cm and hold it for 1 s, holding it by friction alone."""
 
     def __init__(self, time_limit: float = 30.0, random=None, lift_threshold: float = LIFT_THRESHOLD_M,
-                 hold_s: float = HOLD_S):
+                 hold_s: float = HOLD_S, candidates: int = 1):
         self.time_limit = float(time_limit)
+        #: objects on the table: 1 (today's task) or a goal selection among 2-4 cups, where
+        #: "object" is the one the user wants and lifting another one fails the task
+        self.candidates = int(candidates)
+        self.target_index = 0  # the goal's place among the candidates, in yaw order
+        self._placed: list[int] = []  # per candidate in yaw order: -1 "object", k distractor k
         self.lift_threshold = float(lift_threshold)
         self.hold_s = float(hold_s)
         self._reach_radius = None
@@ -86,12 +96,50 @@ class GraspTask(_SuiteStyleTask):
         """Arm at HOME_POSE; the object upright at a random reachable place on the table."""
         physics.data.qpos[physics._index["qpos"]] = HOME_POSE
         physics.data.ctrl[:] = HOME_POSE
-        radius = self.reach_radius(physics) + self.random.uniform(-PLACE_RADIAL_M, PLACE_RADIAL_M)
-        direction = self.random.uniform(-PLACE_YAW_RAD, PLACE_YAW_RAD)
-        turn = direction + self.random.uniform(-0.2, 0.2)  # the box's faces roughly square on
-        physics.set_object_pose((radius * math.cos(direction), radius * math.sin(direction)), turn)
+        if self.candidates > 1:
+            self._place_candidates(physics)
+        else:
+            radius = self.reach_radius(physics) + self.random.uniform(-PLACE_RADIAL_M, PLACE_RADIAL_M)
+            direction = self.random.uniform(-PLACE_YAW_RAD, PLACE_YAW_RAD)
+            turn = direction + self.random.uniform(-0.2, 0.2)  # the box's faces roughly square on
+            physics.set_object_pose((radius * math.cos(direction), radius * math.sin(direction)), turn)
         self._reset_status(physics.data.time)
         super().initialize_episode(physics)
+
+    def _place_candidates(self, physics: ArmPhysics) -> None:
+        """Draw the candidates' directions (spaced, none straight ahead) and which one is the goal."""
+        n = self.candidates
+        if n > physics.distractor_count + 1:
+            raise ValueError(f"the scene holds {physics.distractor_count + 1} candidates, not {n}")
+        for _ in range(10_000):
+            yaws = np.sort(self.random.uniform(-CHOICE_YAW_RAD, CHOICE_YAW_RAD, n))
+            if np.all(np.abs(yaws) >= CHOICE_MIN_YAW_RAD) and np.all(np.diff(yaws) >= CHOICE_SPACING_RAD):
+                break
+        else:  # pragma: no cover - the constants leave room for four
+            raise ValueError(f"no placement of {n} candidates found")
+        self.target_index = int(self.random.randint(n))
+        reach = self.reach_radius(physics)
+        self._placed, k = [], 0
+        for i, yaw in enumerate(yaws):
+            radius = reach + self.random.uniform(-PLACE_RADIAL_M, PLACE_RADIAL_M)
+            xy = (radius * math.cos(yaw), radius * math.sin(yaw))
+            if i == self.target_index:
+                physics.set_object_pose(xy, yaw)
+                self._placed.append(-1)
+            else:
+                physics.set_distractor_pose(k, xy, yaw)
+                self._placed.append(k)
+                k += 1
+        for j in range(k, physics.distractor_count):
+            physics.set_distractor_pose(j, PARKED_XY[j])
+
+    def candidate_positions(self, physics: ArmPhysics) -> np.ndarray:
+        """(candidates, 3) where each candidate is now, in the yaw order they were placed in
+        (what the twin's vision gives a control design; which one is the goal it is not told)."""
+        if self.candidates == 1:
+            return physics.object_position()[None, :]
+        others = physics.distractor_positions()
+        return np.array([physics.object_position() if k < 0 else others[k] for k in self._placed])
 
     def _reset_status(self, t: float) -> None:
         self._last_t = t
@@ -129,6 +177,8 @@ class GraspTask(_SuiteStyleTask):
             self._verdict = (False, True, "dropped: the object left the hand")
         elif self._lifted and height < 0.005 and not grasped:
             self._verdict = (False, True, "dropped: the object slipped back onto the table")
+        elif self.candidates > 1 and np.any(physics.distractor_heights() >= LIFTED_ONCE_M):
+            self._verdict = (False, True, "lifted the wrong object")
         elif physics.object_tilt() > KNOCKED_OVER_RAD:
             self._verdict = (False, True, "knocked over")
         elif pos[2] < -0.05:
@@ -177,9 +227,10 @@ class GraspTask(_SuiteStyleTask):
 
 
 def grasp(object: str = "cup", time_limit: float = 30.0, random=None,
-          control_timestep: float = 0.02) -> control.Environment:
-    """A dm-control Environment: the arm, the table and `object`; actions are the 7 targets."""
-    physics = load_physics(object)
-    task = GraspTask(time_limit=time_limit, random=random)
+          control_timestep: float = 0.02, candidates: int = 1) -> control.Environment:
+    """A dm-control Environment: the arm, the table and `object` (`candidates` > 1: among that
+    many cups, one the goal); actions are the 7 targets."""
+    physics = load_physics(object, choice=candidates > 1)
+    task = GraspTask(time_limit=time_limit, random=random, candidates=candidates)
     return control.Environment(physics, task, time_limit=time_limit,
                                control_timestep=control_timestep)

@@ -41,6 +41,8 @@ _FINGERS = ("thumb", "index", "middle", "ring", "little")
 #: a nudge, once heard, is applied at the next decision and the servo takes ~0.45 s to move a
 #: step of 0.25 rad on the twin (ruckig + the MG996R model): when the user may judge it landed
 NUDGE_SETTLE_S = 0.5
+#: the nudge words a vocabulary without directions (voice.directions = false) lacks
+DIRECTION_WORDS = frozenset({"up", "down", "left", "right"})
 #: fingers closed this far on average (rad) before the grasp: the hand is in the way, open it
 HAND_CLOSED_RAD = 0.3
 
@@ -81,6 +83,9 @@ class UserSettings(UserConfig):
     #: use the travel last SEEN after a lone nudge of that joint (K_h until one is seen), never
     #: the controller's state; set with control.nudge_halving
     step_from_arm: bool = False
+    #: the wearer's vocabulary holds the nudge words (voice.directions); without them the user
+    #: never says one
+    directions: bool = True
     #: how long a word takes to say, when the voice channel does not tell (voice.word_s, and
     #: that key's default)
     word_s: float = SimulatedVoice.model_fields["word_s"].default
@@ -180,6 +185,8 @@ class SimulatedUser:
         need not wait `patience_s` before the same word again."""
         if t < self._busy_until:
             return False
+        if not self.s.directions and word in DIRECTION_WORDS:
+            return False  # not in this wearer's vocabulary (voice.directions = false)
         if (not repeat and self._last_word and self._last_word[0] == word
                 and t - self._last_word[1] < self.s.patience_s):
             return False  # give the last word time to be heard

@@ -148,12 +148,56 @@ def cell_stats(rows: list[dict], limit_s: float | None = None) -> dict:
     }
 
 
+def goal_stats(rows: list[dict], limit_s: float | None = None) -> dict | None:
+    """Goal selection's figures of one cell (None without goal rows): the loop's MI bit rate
+    over the brain's proposals pooled per subject (median over subjects, and all pooled), their
+    accuracy, the first proposal's, and who chose what was grasped."""
+    from brave_sim.metrics.selection import pooled_selection_bits
+
+    goal_rows = [r for r in rows if _confusion(r.get("goal_confusion")) is not None]
+    if not goal_rows:
+        return None
+
+    def as_summary(r):
+        return {"confusion": _confusion(r["goal_confusion"]), "selecting_min": float(r["goal_selecting_min"]),
+                "brain_proposals": int(float(r["goal_brain_proposals"])),
+                "brain_right": int(float(r["goal_brain_right"]))}
+
+    by_subject: dict = defaultdict(list)
+    for r in goal_rows:
+        by_subject[str(r.get("subject", ""))].append(as_summary(r))
+    per_subject = {k: pooled_selection_bits(v) for k, v in sorted(by_subject.items())}
+    pooled = pooled_selection_bits([as_summary(r) for r in goal_rows])
+    firsts = [str(r.get("goal_first_right")) in ("True", "1", "true") for r in goal_rows
+              if str(r.get("goal_first_right")) not in ("", "None", "nan")]
+    wins = [r for r in goal_rows if success_within(r, limit_s)]
+    return {
+        "bits_per_min": _median(v["bits_per_min"] for v in per_subject.values()),
+        "bits_per_min_pooled": pooled["bits_per_min"],
+        "bits_per_decision_pooled": pooled["bits_per_decision"],
+        "bias_bits_per_decision_pooled": pooled["bias_bits_per_decision"],
+        "decisions": pooled["n_independent"], "accuracy": pooled["accuracy"],
+        "seconds_per_decision": pooled["seconds_per_decision"],
+        "first_proposal_accuracy": (sum(firsts) / len(firsts)) if firsts else math.nan,
+        "undone_per_episode": _mean(r.get("goal_undone") for r in goal_rows),
+        "grasps_chosen_by_brain": sum(1 for r in wins if r.get("goal_chosen_by") == "brain"),
+        "grasps_chosen_by_default": sum(1 for r in wins if r.get("goal_chosen_by") == "default"),
+        "per_subject": {k: {"bits_per_min": v["bits_per_min"], "accuracy": v["accuracy"],
+                            "decisions": v["n_independent"]} for k, v in per_subject.items()},
+    }
+
+
 def gain_cells(rows: list[dict], limit_s: float | None = None) -> list[dict]:
     """One stats dict per (K_a, K_h), sorted by K_a then K_h."""
     groups: dict[tuple[float, float], list[dict]] = defaultdict(list)
     for r in rows:
         groups[(float(r["ka"]), float(r["kh"]))].append(r)
-    return [cell_stats(groups[k], limit_s) for k in sorted(groups)]
+    cells = [cell_stats(groups[k], limit_s) for k in sorted(groups)]
+    for cell, key in zip(cells, sorted(groups)):
+        goal = goal_stats(groups[key], limit_s)
+        if goal is not None:
+            cell["goal_selection"] = goal
+    return cells
 
 
 def best_cell(cells: list[dict]) -> dict:
@@ -203,6 +247,17 @@ def summarize(rows: list[dict], limit_s: float | None = None, extra: dict | None
             "ka", "kh", "success_rate", "ci_low", "ci_high", "median_time_s", "episodes",
             "hitl_gain_points", "hitl_gain_ci_low", "hitl_gain_ci_high", "online_accuracy",
             "itr_bits_per_min") + HONEST_KEYS}
+        bwd = summary["best_with_decoder"]
+        goal = top.get("goal_selection")
+        # the loop's bit rate: goal selection's over its proposals (median over subjects), else
+        # the MI over the cell's independent decisions pooled
+        bwd["bits_per_min"] = goal["bits_per_min"] if goal else top["itr_mi_pooled_bits_per_min"]
+        if goal:
+            bwd["goal_selection"] = goal
+        alone = [c for c in cells if c["ka"] == 0 and c["kh"] == top["kh"]]
+        if alone:  # voice alone on the same seeds, beside every figure with the decoder
+            summary["voice_alone"] = {k: alone[0][k] for k in (
+                "ka", "kh", "success_rate", "ci_low", "ci_high", "median_time_s", "episodes")}
     if extra:
         summary.update(extra)
     return summary

@@ -167,7 +167,8 @@ def run_sweep_command(args) -> int:
             ray_address=args.ray_address, limit_s=limit, on_result=on_result, title=scenario.name,
             extra={"scenario": scenario.name, "decoder": decoder_label(scenario),
                    "eeg_source": scenario.eeg.source, "itr_window_s": job.itr_window_s,
-                   "user": "simulated user (model)",
+                   "user": ("simulated choosing user (model)" if scenario.control.design == "goal_select"
+                            else "simulated user (model)"),
                    "settings": parse_settings(getattr(args, "settings", []))})
     wall = time.perf_counter() - started
     summary_path = args.out / "summary.json"
@@ -190,6 +191,15 @@ def run_sweep_command(args) -> int:
             f"{top['success_rate']:.0%} [{top['ci_low']:.0%}, {top['ci_high']:.0%}], HITL accuracy "
             f"gain {top['hitl_gain_points']:+.1f} points")
         console.print(f"  at that cell: {honest_line(top)}")
+    goal = (top or {}).get("goal_selection")
+    if goal and goal["decisions"]:
+        console.print(f"  goal selection: {goal['bits_per_min']:.2f} bits/min in the loop (median over "
+                      f"subjects; {goal['decisions']} proposals by the brain, {goal['accuracy']:.0%} right, "
+                      f"{goal['seconds_per_decision']:.1f} s each)")
+    alone = summary.get("voice_alone")
+    if alone:
+        console.print(f"  voice alone, same seeds: success {alone['success_rate']:.0%} "
+                      f"[{alone['ci_low']:.0%}, {alone['ci_high']:.0%}] over {alone['episodes']} episodes")
     if failures:
         console.print(f"[yellow]{len(failures)} episodes failed, e.g.: {failures[0]['error']}[/yellow]")
     return 1 if len(failures) == len(specs) else 0
@@ -208,6 +218,9 @@ def honest_line(cell: dict) -> str:
         value = cell.get(key)
         return "n/a" if value is None or value != value else format(value, spec)
 
+    if cell.get("goal_selection"):  # the 15 Hz decisions move nothing: the chosen goals do
+        return (f"the brain chose the goal of {num('decoder_travel_share', '.0%')} of the joint travel "
+                "(goal selection: its proposals are the decisions)")
     return (f"{num('itr_mi_bits_per_min', '.1f')} bits/min (mutual information; Wolpaw's "
             f"{num('itr_wolpaw_bits_per_min', '.1f')}), balanced accuracy "
             f"{num('balanced_online_accuracy', '.2f')}, movement recall {num('movement_recall', '.2f')}, "

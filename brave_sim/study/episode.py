@@ -113,6 +113,12 @@ def measure_episode(summary: dict, events: list[dict], ka: float, kh: float,
     # the MI bit rate (headline), Wolpaw's beside it, recall, false movements, balanced accuracy
     row.update(decision_metrics(outcomes.t, outcomes.decoded, outcomes.intent, window_s=itr_window_s))
     row.update(travel_fields(summary))
+    goal = summary.get("goal_selection")
+    if goal:  # control.design = "goal_select": what the brain chose (brave_sim.metrics.selection)
+        row.update(goal_confusion=goal["confusion"], goal_selecting_min=goal["selecting_min"],
+                   goal_brain_proposals=goal["brain_proposals"], goal_brain_right=goal["brain_right"],
+                   goal_first_right=goal["first_proposal_right"], goal_undone=goal["undone"],
+                   goal_chosen_by=goal["grasp_chosen_by"] or "")
 
     end_t = float(summary.get("sim_time_s") or (outcomes.t[-1] if n else 0.0))
     traj = trajectory_from_events(events)

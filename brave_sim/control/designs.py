@@ -191,21 +191,24 @@ def make_design(control, decoder, events=None, origin: str = "scenario", *, scen
     if control.design == "discrete":
         return Discrete()
     if control.design == "goal_select":
-        from brave_sim.control.goal_selection import GoalSelect, selection_threshold_of
+        from brave_sim.control.goal_selection import GoalSelect, selection_rule_of
 
         if scene is None or len(scene.plans) < 2:
             raise BraveError(f"{origin}: control.design = 'goal_select' needs task.candidates >= 2 "
                              "and the twin (the simulated back-end or a shadow twin) to see them.")
-        threshold = control.selection_threshold
-        if threshold is None and control.ka > 0:
-            threshold = selection_threshold_of(decoder, control.selection_rest_budget, origin)
-            if threshold is None:
+        rule = {"threshold": control.selection_threshold, "weighting": control.evidence_weighting,
+                "leak": control.evidence_leak}
+        if control.selection_threshold is None and control.ka > 0:
+            own = selection_rule_of(decoder, control.selection_rest_budget, origin)
+            if own is None:
                 raise BraveError(f"{origin}: control.design = 'goal_select' needs control.selection_threshold, "
                                  "or a decoder bundle whose manifest holds a calibrated selection trade-off "
-                                 "(python -m research.study.selection_thresholds writes one).")
-        return GoalSelect(scene.plans, scene.plan_targets, scene.start, threshold or 1.0,
+                                 "(brave calibrate, or python -m research.study.selection_thresholds, writes one).")
+            rule = {k: own[k] for k in ("threshold", "weighting", "leak")}
+        return GoalSelect(scene.plans, scene.plan_targets, scene.start, rule["threshold"] or 1.0,
                           clip=control.evidence_clip, dead_s=control.selection_dead_s,
-                          use_decoder=control.ka > 0, events=events)
+                          use_decoder=control.ka > 0, events=events, weighting=rule["weighting"],
+                          leak=rule["leak"])
     if control.design == "voice_gated":
         margin = control.gate_margin
         if margin is None:

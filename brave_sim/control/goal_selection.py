@@ -13,17 +13,18 @@ play again with the evidence cleared). "stop" holds the arm; "go" after it resum
 Voice alone (K_a = 0: imagery moves nothing): no evidence counts, and "go" while selecting
 proposes the candidate nearest the hand's bearing; that is all voice can do here, by chance.
 
-The threshold is the scenario's `selection_threshold`, else the wearer's own from its bundle's
-calibration (manifest `selection.tradeoff`, brave_sim.decode.selection): the one with the most
-bits per minute whose false selections at rest stayed within `selection_rest_budget` a minute.
+The rule (threshold, and how evidence is weighted and leaks: e = (1 - leak) e + x, x times
+1 - p_idle with weighting "not_idle") is the scenario's when it sets `selection_threshold`, else
+the wearer's own from its bundle's calibration (manifest `selection.tradeoff`,
+brave_sim.decode.selection.pick_rule): the most bits per minute whose false selections at rest
+stayed within `selection_rest_budget` a minute.
 """
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from brave_sim.control.travel import TravelLedger
+from brave_sim.decode.selection import evidence_step, pick_rule
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import Decision
 
@@ -32,13 +33,6 @@ from brave_sim.interfaces import Decision
 SETTLE_S = {"reach": 0.4, "close": 0.8}
 #: how close the smoothed command must come to a stage's target (rad) to count as there
 ARRIVED_RAD = 0.01
-EPS = 1e-6
-
-
-def evidence_step(p_left: float, p_right: float, clip: float) -> float:
-    """One decision's log-ratio evidence for "left" (negative: "right"), clipped to ±clip."""
-    x = math.log((p_left + EPS) / (p_right + EPS))
-    return max(-clip, min(clip, x))
 
 
 def split(candidates: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[int, ...]]:
@@ -48,19 +42,16 @@ def split(candidates: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[int, ...]
     return tuple(candidates[len(candidates) - half:]), tuple(candidates[:len(candidates) - half])
 
 
-def selection_threshold_of(decoder, rest_budget: float, origin: str = "scenario") -> float | None:
-    """The wearer's threshold from its bundle's calibration trade-off (manifest
-    `selection.tradeoff`: rows of threshold, bits_per_min, rest_false_per_min): the most bits per
-    minute among the rows within `rest_budget` false selections a minute at rest (the strictest
-    row when none is); None without a trade-off."""
+def selection_rule_of(decoder, rest_budget: float, origin: str = "scenario") -> dict | None:
+    """The wearer's rule (weighting, leak, threshold) from its bundle's calibration trade-off
+    (manifest `selection.tradeoff`, brave_sim.decode.selection.pick_rule at `rest_budget`);
+    None without a trade-off."""
     manifest = getattr(decoder, "manifest", None) or {}
     rows = (manifest.get("selection") or {}).get("tradeoff")
     if not rows:
         return None
-    within = [r for r in rows if r["rest_false_per_min"] is not None and r["rest_false_per_min"] <= rest_budget]
-    if not within:
-        return float(max(rows, key=lambda r: r["threshold"])["threshold"])
-    return float(max(within, key=lambda r: (r["bits_per_min"], -r["threshold"]))["threshold"])
+    rows = [dict({"weighting": "none", "leak": 0.0}, **r) for r in rows]
+    return pick_rule(rows, rest_budget)
 
 
 class GoalSelect:
@@ -72,13 +63,17 @@ class GoalSelect:
     name = "goal_select"
 
     def __init__(self, plans: list[dict], plan_targets, start: np.ndarray, threshold: float, *,
-                 clip: float = 2.0, dead_s: float = 0.5, use_decoder: bool = True, events=None):
+                 clip: float = 2.0, dead_s: float = 0.5, use_decoder: bool = True, events=None,
+                 weighting: str = "none", leak: float = 0.0):
         if len(plans) < 2:
             raise BraveError("control.design = 'goal_select' needs task.candidates >= 2.")
         if not threshold > 0:
             raise BraveError("control.selection_threshold must be > 0.")
         self.plans, self._plan_targets = plans, plan_targets
+        if weighting not in ("none", "not_idle") or not 0.0 <= leak < 1.0:
+            raise BraveError("goal selection's evidence weighting is 'none' or 'not_idle', its leak in [0, 1).")
         self.threshold, self.clip, self.dead_s = float(threshold), float(clip), float(dead_s)
+        self.weighting, self.leak = weighting, float(leak)
         self.use_decoder, self.events = bool(use_decoder), events
         self.targets = np.asarray(start, float).copy()
         self.phase = "selecting"  # selecting -> proposed -> reach -> close -> lift
@@ -116,7 +111,9 @@ class GoalSelect:
         autonomy moves the arm, imagery only chooses)."""
         if self.phase == "selecting" and self.use_decoder and not self.stopped and t - self._since >= self.dead_s:
             p = decision.probabilities
-            self.evidence += evidence_step(float(p.get("left", 0.0)), float(p.get("right", 0.0)), self.clip)
+            x = evidence_step(float(p.get("left", 0.0)), float(p.get("right", 0.0)), self.clip,
+                              float(p.get("idle", 0.0)), self.weighting)
+            self.evidence = (1.0 - self.leak) * self.evidence + x
             self.evidence_decisions += 1
             if abs(self.evidence) >= self.threshold:
                 self._choose("left" if self.evidence > 0 else "right", t)
@@ -211,7 +208,8 @@ class GoalSelect:
             self.events.log(dict(event, t=t))
 
     def summary(self) -> dict:
-        return {"selection_threshold": self.threshold, "evidence_clip": self.clip, "dead_s": self.dead_s,
+        return {"selection_threshold": self.threshold, "evidence_weighting": self.weighting,
+                "evidence_leak": self.leak, "evidence_clip": self.clip, "dead_s": self.dead_s,
                 "candidates": len(self.plans), "choices": self.choices, "proposals": self.proposals,
                 "undone": self.undone, "evidence_decisions": self.evidence_decisions,
                 "final_phase": self.phase}

@@ -3,8 +3,9 @@
     models/      the decoders: ICA, CSP features, LSTM/CNN/RF, EEGNet, tangent space, baselines,
                  the stacking ensemble (scikit-learn estimators)
     the runtime  online (the decoder inside the loop), adaptation, bundle, onnx_export,
-                 operating_point, transfer + transfer_bundle (a cohort bundle adapted to a
-                 wearer), train (recordings -> a bundle) and cli (`brave train`)
+                 operating_point, selection (goal selection's rule) and calibration_choices
+                 (both from one calibration stream), transfer + transfer_bundle (a cohort
+                 bundle adapted to a wearer), train (recordings -> a bundle), cli (`brave train`)
     evaluation/  `brave eval`: leak-free cross-validation, the calibration protocol, plots
 
     from brave_sim.decode import BraveEnsemble, OnlineDecoder

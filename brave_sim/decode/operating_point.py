@@ -158,22 +158,3 @@ def write_operating_point(bundle, rows: list[dict], max_rest_false: float, **abo
                                        tradeoff=rows)
     write_json_atomic(path, manifest, indent=2)
     return pick
-
-
-def choose_operating_point(bundle, session, rest_false: float, log=print, **about) -> dict:
-    """Stream the recorded `session` (MNE Raw) through `bundle`, write the pick into it
-    (`about`: what the manifest says of the session, as `write_operating_point` takes it), and
-    the goal-selection trade-off of the same stream (brave_sim.decode.selection)."""
-    from brave_sim.decode.online import OnlineDecoder
-    from brave_sim.decode.selection import write_selection
-
-    decoder = OnlineDecoder.from_bundle(bundle)
-    streamed = stream_session(decoder, session)
-    rows = tradeoff(streamed)
-    pick = write_operating_point(bundle, rows, rest_false, **about)
-    write_selection(bundle, streamed, decoder.window / float(session.info["sfreq"]), **about)
-    log(f"operating point: threshold {pick['threshold']} (rest decisions that move "
-        f"{pick['rest_false_movement']:.1%}, imagery decisions followed {pick['imagery_recall']:.1%}"
-        f"{'' if pick['within_budget'] else '; no threshold was within the budget: the strictest'})")
-    return pick
-

@@ -62,7 +62,7 @@ def set_operating_point(args, bundle: Path, log=print, progress=None, observers=
     does; the lowest threshold whose false movements at rest stay within --rest-false goes into
     the bundle's manifest (brave_sim.decode.operating_point). `observers`, `wall_clock`: as
     record_calibration's (the same cue display and markers as the first session)."""
-    from brave_sim.decode.operating_point import choose_operating_point
+    from brave_sim.decode.calibration_choices import choose_operating_point
 
     log(f"operating point: a second session of {args.operating_trials} cues per class")
     session = record_calibration(args.source, args.operating_trials, seed=args.seed + 1,

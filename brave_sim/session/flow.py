@@ -212,7 +212,8 @@ def operating_point(folder: SessionFolder, opts: SessionOptions, log=print,
     goes into the session's bundle."""
     def work():
         from brave_sim.decode.bundle import verify_bundle
-        from brave_sim.decode.operating_point import check_budget, choose_operating_point
+        from brave_sim.decode.calibration_choices import choose_operating_point
+        from brave_sim.decode.operating_point import check_budget
 
         need(folder, "train", "operating-point")
         check_budget(opts.rest_false, opts.operating_trials)

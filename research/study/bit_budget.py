@@ -32,13 +32,6 @@ STEPS = (("offline_per_window", "offline, per window"), ("offline_per_cue", "off
          ("loop_episode", "loop, per min of episode"))
 
 
-def _pick(rows: list[dict], budget: float) -> dict:
-    within = [r for r in rows if r["rest_false_per_min"] is not None and r["rest_false_per_min"] <= budget]
-    if not within:
-        return max(rows, key=lambda r: r["threshold"])
-    return max(within, key=lambda r: (r["bits_per_min"], -r["threshold"]))
-
-
 def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
     """One subject's five figures from its bundle's manifest and its sweep rows (K_a > 0)."""
     from brave_sim.metrics.selection import pooled_selection_bits
@@ -46,7 +39,9 @@ def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
 
     sel = manifest.get("selection") or {}
     offline = sel.get("offline") or {}
-    pick = _pick(sel["tradeoff"], budget) if sel.get("tradeoff") else {}
+    from brave_sim.decode.selection import pick_rule
+
+    pick = pick_rule(sel["tradeoff"], budget) if sel.get("tradeoff") else {}
     summaries = [{"confusion": _confusion(r["goal_confusion"]), "selecting_min": float(r["goal_selecting_min"]),
                   "brain_proposals": int(float(r["goal_brain_proposals"])),
                   "brain_right": int(float(r["goal_brain_right"]))} for r in rows]
@@ -59,7 +54,8 @@ def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
         "calibration_rule": pick.get("bits_per_min"),
         "loop_selecting": loop["bits_per_min"],
         "loop_episode": bits / episode_min if episode_min > 0 else math.nan,
-        "threshold": pick.get("threshold"), "calibration_accuracy": pick.get("accuracy"),
+        "threshold": pick.get("threshold"), "weighting": pick.get("weighting"), "leak": pick.get("leak"),
+        "within_budget": pick.get("within_budget"), "calibration_accuracy": pick.get("accuracy"),
         "calibration_seconds_per_decision": pick.get("median_s"),
         "loop_accuracy": loop["accuracy"], "loop_seconds_per_decision": loop["seconds_per_decision"],
         "loop_decisions": loop["n_independent"],

@@ -21,17 +21,12 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def _pick(block: dict, budget: float = 1.0) -> dict:
-    rows = [r for r in block["tradeoff"] if r["rest_false_per_min"] is not None and r["rest_false_per_min"] <= budget]
-    return max(rows, key=lambda r: (r["bits_per_min"], -r["threshold"])) if rows else {}
-
-
 def main(argv=None) -> int:
     import torch
 
     from brave_sim.decode.online import OnlineDecoder
     from brave_sim.decode.operating_point import stream_session
-    from brave_sim.decode.selection import write_selection
+    from brave_sim.decode.selection import pick_rule, write_selection
 
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -64,7 +59,7 @@ def main(argv=None) -> int:
         decoder = OnlineDecoder.from_bundle(bundle)
         streamed = stream_session(decoder, session, event_map=events)
         block = write_selection(bundle, streamed, decoder.window / float(session.info["sfreq"]), **about)
-        report[name] = {"offline": block["offline"], "at_budget_1_per_min": _pick(block)}
+        report[name] = {"offline": block["offline"], "at_budget_1_per_min": pick_rule(block["tradeoff"], 1.0)}
         print(name, json.dumps(report[name]), flush=True)
     (args.bundles / "selection_thresholds.json").write_text(json.dumps(report, indent=2, sort_keys=True))
     return 0

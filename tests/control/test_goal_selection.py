@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from brave_sim.control.designs import make_design
-from brave_sim.control.goal_selection import GoalSelect, evidence_step, selection_threshold_of, split
+from brave_sim.control.goal_selection import GoalSelect, selection_rule_of, split
+from brave_sim.decode.selection import evidence_step
 from brave_sim.config import GoalSelectControl
 from brave_sim.errors import BraveError
 from brave_sim.interfaces import Decision
@@ -141,14 +142,26 @@ class _Bundle:
         self.manifest = {"selection": {"tradeoff": rows}}
 
 
-def test_the_wearers_threshold_is_the_most_bits_within_the_rest_budget():
-    rows = [{"threshold": 2.0, "bits_per_min": 5.0, "rest_false_per_min": 4.0},
-            {"threshold": 4.0, "bits_per_min": 3.0, "rest_false_per_min": 0.8},
-            {"threshold": 8.0, "bits_per_min": 1.0, "rest_false_per_min": 0.1}]
-    assert selection_threshold_of(_Bundle(rows), 1.0) == 4.0
-    assert selection_threshold_of(_Bundle(rows), 5.0) == 2.0
-    assert selection_threshold_of(_Bundle(rows), 0.0) == 8.0  # none within: the strictest
-    assert selection_threshold_of(object(), 1.0) is None
+def test_the_wearers_rule_is_the_most_bits_within_the_rest_budget():
+    rows = [{"threshold": 2.0, "weighting": "none", "leak": 0.0, "bits_per_min": 5.0, "rest_false_per_min": 4.0},
+            {"threshold": 4.0, "weighting": "not_idle", "leak": 0.05, "bits_per_min": 3.0, "rest_false_per_min": 0.8},
+            {"threshold": 8.0, "weighting": "none", "leak": 0.1, "bits_per_min": 1.0, "rest_false_per_min": 0.1}]
+    rule = selection_rule_of(_Bundle(rows), 1.0)
+    assert (rule["threshold"], rule["weighting"], rule["leak"], rule["within_budget"]) == (4.0, "not_idle", 0.05, True)
+    assert selection_rule_of(_Bundle(rows), 5.0)["threshold"] == 2.0
+    none_within = selection_rule_of(_Bundle(rows), 0.05)  # none within: the fewest false selections
+    assert none_within["threshold"] == 8.0 and not none_within["within_budget"]
+    assert selection_rule_of(object(), 1.0) is None
+
+
+def test_not_idle_weighting_and_leak_shape_the_evidence():
+    assert evidence_step(0.3, 0.1, 2.0, p_idle=0.6, weighting="not_idle") == pytest.approx(0.4 * math.log(3), rel=1e-4)
+    d = GoalSelect([plan(-0.5), plan(0.5)], targets, np.zeros(7), 10.0, dead_s=0.0, leak=0.5)
+    for k in range(20):  # e = 0.5 e + 2 tends to 4: never 10
+        d.shape(dec(0.99, 0.0), 0.1 * k)
+    assert d.phase == "selecting" and d.evidence == pytest.approx(4.0, rel=1e-3)
+    with pytest.raises(BraveError):
+        GoalSelect([plan(-0.5), plan(0.5)], targets, np.zeros(7), 1.0, weighting="louder")
 
 
 class _Scene:

@@ -131,7 +131,7 @@ def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_
         summary["travel_rad"] = design.travel.as_dict()
         summary["decoder_travel_share"] = round(share, 6) if np.isfinite(share) else None
         summary["goal_selection"] = selection_summary(goal, len(design.plans), design.proposals,
-                                                      summary["success"])
+                                                      summary["success"], design.open_selection_s(sim_time))
     stats = getattr(backend, "stats", None)
     if callable(stats):
         from brave_sim.record import jsonable

@@ -86,9 +86,10 @@ class GoalSelectControl(_Control):
     #: `selection.tradeoff`) at selection_rest_budget
     selection_threshold: Optional[float] = Field(None, gt=0, le=100)
     #: with selection_threshold set: "none" (the log-ratio) or "not_idle" (times 1 - p_idle)
-    evidence_weighting: Literal["none", "not_idle"] = "none"
-    #: with selection_threshold set: the sum forgets this share of itself per decision
-    evidence_leak: float = Field(0.0, ge=0, lt=1)
+    selection_weighting: Literal["none", "not_idle"] = "none"
+    #: with selection_threshold set: the sum forgets this share of itself per decision,
+    #: e = (1 - selection_leak) e + x (0: a plain sum, the SPRT)
+    selection_leak: float = Field(0.0, ge=0, lt=1)
     #: threshold from the bundle: the most bits per minute among those whose false selections
     #: at rest stayed within this many a minute on the calibration session
     selection_rest_budget: float = Field(1.0, ge=0, le=60)

@@ -196,8 +196,8 @@ def make_design(control, decoder, events=None, origin: str = "scenario", *, scen
         if scene is None or len(scene.plans) < 2:
             raise BraveError(f"{origin}: control.design = 'goal_select' needs task.candidates >= 2 "
                              "and the twin (the simulated back-end or a shadow twin) to see them.")
-        rule = {"threshold": control.selection_threshold, "weighting": control.evidence_weighting,
-                "leak": control.evidence_leak}
+        rule = {"threshold": control.selection_threshold, "weighting": control.selection_weighting,
+                "leak": control.selection_leak}
         if control.selection_threshold is None and control.ka > 0:
             own = selection_rule_of(decoder, control.selection_rest_budget, origin)
             if own is None:

@@ -207,9 +207,13 @@ class GoalSelect:
         if self.events is not None:
             self.events.log(dict(event, t=t))
 
+    def open_selection_s(self, end_t: float) -> float:
+        """Seconds the selection running at `end_t` has taken (0 unless selecting then)."""
+        return max(0.0, end_t - self._began) if self.phase == "selecting" and self.use_decoder else 0.0
+
     def summary(self) -> dict:
-        return {"selection_threshold": self.threshold, "evidence_weighting": self.weighting,
-                "evidence_leak": self.leak, "evidence_clip": self.clip, "dead_s": self.dead_s,
+        return {"selection_threshold": self.threshold, "selection_weighting": self.weighting,
+                "selection_leak": self.leak, "evidence_clip": self.clip, "dead_s": self.dead_s,
                 "candidates": len(self.plans), "choices": self.choices, "proposals": self.proposals,
                 "undone": self.undone, "evidence_decisions": self.evidence_decisions,
                 "final_phase": self.phase}

@@ -12,10 +12,13 @@ import numpy as np
 from brave_sim.metrics.decisions import mutual_information_bits, pooled_itr
 
 
-def selection_summary(goal: int, candidates: int, proposals: list, success: bool) -> dict:
-    """One episode's figures from the design's proposals ([began, t, candidate, how, outcome])."""
+def selection_summary(goal: int, candidates: int, proposals: list, success: bool,
+                      open_selection_s: float = 0.0) -> dict:
+    """One episode's figures from the design's proposals ([began, t, candidate, how, outcome]);
+    `open_selection_s`: a selection still running when the episode ended (its time counts:
+    selecting that decides nothing carries no bits, it is not left out)."""
     confusion = np.zeros((candidates, candidates), int)
-    minutes = 0.0
+    minutes = max(0.0, float(open_selection_s)) / 60.0
     brain = [p for p in proposals if p[3] == "brain"]
     for began, t, candidate, _how, _outcome in brain:
         confusion[goal, candidate] += 1
@@ -40,6 +43,9 @@ def pooled_selection_bits(summaries: list[dict]) -> dict:
     n = sum(s["brain_proposals"] for s in rows)
     out["accuracy"] = round(sum(s["brain_right"] for s in rows) / n, 6) if n else None
     out["seconds_per_decision"] = (round(60.0 * sum(s["selecting_min"] for s in rows) / n, 4) if n else None)
+    out["minutes_selecting"] = round(sum(s["selecting_min"] for s in rows), 6)
+    if not n and out["minutes_selecting"] > 0:  # selected all along, decided nothing: no bits
+        out.update(bits_per_min=0.0, bits_per_decision=0.0)
     return out
 
 

@@ -143,9 +143,9 @@ class _Bundle:
 
 
 def test_the_wearers_rule_is_the_most_bits_within_the_rest_budget():
-    rows = [{"threshold": 2.0, "weighting": "none", "leak": 0.0, "bits_per_min": 5.0, "rest_false_per_min": 4.0},
-            {"threshold": 4.0, "weighting": "not_idle", "leak": 0.05, "bits_per_min": 3.0, "rest_false_per_min": 0.8},
-            {"threshold": 8.0, "weighting": "none", "leak": 0.1, "bits_per_min": 1.0, "rest_false_per_min": 0.1}]
+    rows = [{"threshold": 2.0, "weighting": "none", "leak": 0.0, "bits_per_min": 5.0, "rest_false_per_min": 4.0, "accuracy": 0.9},
+            {"threshold": 4.0, "weighting": "not_idle", "leak": 0.05, "bits_per_min": 3.0, "rest_false_per_min": 0.8, "accuracy": 0.9},
+            {"threshold": 8.0, "weighting": "none", "leak": 0.1, "bits_per_min": 1.0, "rest_false_per_min": 0.1, "accuracy": 0.9}]
     rule = selection_rule_of(_Bundle(rows), 1.0)
     assert (rule["threshold"], rule["weighting"], rule["leak"], rule["within_budget"]) == (4.0, "not_idle", 0.05, True)
     assert selection_rule_of(_Bundle(rows), 5.0)["threshold"] == 2.0

@@ -27,3 +27,11 @@ def test_perfect_choices_pool_to_one_bit_each_per_minute_of_selecting():
 def test_choices_that_ignore_the_goal_carry_no_bits():
     eps = [selection_summary(g, 2, [[0.0, 5.0, 0, "brain", None]], False) for g in (0, 1, 0, 1)]
     assert pooled_selection_bits(eps)["bits_per_min"] == pytest.approx(0.0)
+
+
+def test_a_selection_still_open_at_the_end_counts_its_time_and_deciding_nothing_is_zero_bits():
+    s = selection_summary(0, 2, [[0.0, 6.0, 0, "brain", "undone"]], False, open_selection_s=54.0)
+    assert s["selecting_min"] == pytest.approx(1.0)
+    never = selection_summary(1, 2, [], False, open_selection_s=60.0)
+    out = pooled_selection_bits([never, never])
+    assert out["bits_per_min"] == 0.0 and out["minutes_selecting"] == pytest.approx(2.0)

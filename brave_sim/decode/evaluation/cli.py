@@ -113,6 +113,17 @@ def register(subparsers) -> None:
     a.add_argument("--audit-time-models", default="ts_lr,csp_lda",
                    help="models of the time-resolved curve (default ts_lr,csp_lda: 10 fits each; "
                         "'all': every model scored)")
+    lp = p.add_argument_group("closed loop", "what the decoder would do in the arm "
+                              "(brave_sim.decode.evaluation.loop_eval, docs/evaluation.md)")
+    lp.add_argument("--loop", type=Path, metavar="SCENARIO.toml",
+                    help="with --calibration and --test: a cohort bundle adapted on each test subject's "
+                         "calibration drives this scenario by intent replay of its test files")
+    lp.add_argument("--episodes", type=int, default=10, help="episodes per test subject (default 10)")
+    lp.add_argument("--loop-seed", type=int, default=5000,
+                    help="the first episode seed (default 5000: apart from the study's seeds)")
+    lp.add_argument("--loop-train", default="",
+                    help="the cohort bundle's training options as NAME=VALUE words (brave train's: "
+                         "epochs=, members=, ...); band and tmin come from --band and --tmin")
     add_quiet_flag(p)
     p.set_defaults(func=run_eval)
 
@@ -176,6 +187,8 @@ def _concat(a: TrialSet, b: TrialSet) -> TrialSet:
 
 def run_eval(args) -> int:
     event_map = parse_event_map(args.events)
+    if args.loop is not None:
+        return run_loop_cli(args, event_map)
     if args.calibration is not None:
         return run_calibration_eval(args, event_map)
     names = [m.strip() for m in args.models.split(",") if m.strip()]
@@ -228,6 +241,71 @@ def audit_parts(text: str) -> tuple[str, ...]:
     if bad or not parts:
         raise BraveError(f"--audit {text!r} must be all, none or a comma list of {', '.join(PARTS)}.")
     return parts
+
+
+def run_loop_cli(args, event_map) -> int:
+    """`brave eval --loop`: bad input (one sentence, exit 2) before any training."""
+    from brave_sim.decode.evaluation.datasets import read_recording
+    from brave_sim.decode.evaluation.loop_eval import run_loop_eval
+    from brave_sim.decode.train_settings import TrainOptions
+    from brave_sim.scenario import load_scenario
+
+    if not args.calibration or not args.test:
+        raise BraveError("--loop needs --calibration and --test: each test subject's calibration "
+                         "recordings adapt the decoder, its test recordings are replayed.")
+    if args.episodes < 1:
+        raise BraveError("--episodes must be at least 1.")
+    from brave_sim.eeg.spec import SourceSpec
+    from brave_sim.scenario import read_scenario_toml
+
+    if not Path(args.loop).is_file():
+        raise BraveError(f"--loop {args.loop}: no such scenario file.")
+    own_source = SourceSpec.parse(str((read_scenario_toml(args.loop).get("eeg") or {}).get("source", "none")))
+    if own_source.kind != "intent-replay":
+        raise BraveError(f"--loop {Path(args.loop).name}: its eeg.source is {own_source.kind!r}; the loop replays "
+                         "the test recordings by the user's intent, so it needs an 'intent-replay:...' source.")
+    band = _band(args.band)
+    if band is None:
+        raise BraveError("--loop trains a bundle with its own causal band-pass: --band cannot be none.")
+    words = dict(w.partition("=")[::2] for w in args.loop_train.split() if "=" in w)
+    if set(words) & {"band", "tmin", "align"}:
+        raise BraveError("--loop-train takes band and tmin from --band and --tmin, and aligns the cohort "
+                         "itself (euclidean): leave them out.")
+    options = TrainOptions.parse(f"{args.loop_train} align=euclidean band={band[0]:g},{band[1]:g} "
+                                 f"tmin={args.tmin:g}")
+    train_files, cal_files, test_files = (expand_paths(x) for x in (args.train, args.calibration, args.test))
+    if set(train_files) & (set(cal_files) | set(test_files)) or set(cal_files) & set(test_files):
+        raise BraveError("a file is in two of --train, --calibration and --test.")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BraveError(f"cannot create the output folder {args.out} ({exc.strerror}).") from None
+    # the bundle and the recordings the loop replaces are not needed; every other file is
+    scenario = load_scenario(args.loop, overrides={"decoder__bundle": str(args.out.resolve()),
+                                                   "eeg__source": f"intent-replay:{test_files[0].resolve()}"})
+    import torch
+    torch.set_num_threads(1)
+    channels = _channels(args.channels)
+
+    def read(path):
+        return read_recording(Path(path), ch_names=channels, sfreq=args.sfreq)
+
+    t0 = time.time()
+    loop = run_loop_eval(scenario, Path(args.loop).name, train_files, cal_files, test_files, event_map,
+                         episodes=args.episodes, base_seed=args.loop_seed, out=args.out, options=options,
+                         read=read, log=(lambda m: None) if args.quiet else print)
+    results = {"protocol": "loop", "loop": loop, "events": event_map, "band": list(band),
+               "tmin": args.tmin, "train_files": [str(p) for p in train_files],
+               "calibration_files": [str(p) for p in cal_files], "test_files": [str(p) for p in test_files],
+               "wall_seconds": round(time.time() - t0, 1)}
+    (args.out / "results.json").write_text(json.dumps(results, indent=1))
+    fmt = lambda v, spec: "n/a" if v is None else format(v, spec)  # noqa: E731
+    print(f"loop {loop['scenario']}: success {fmt(loop['success_rate'], '.0%')} (voice alone "
+          f"{fmt(loop['voice_alone']['success_rate'], '.0%')}), {fmt(loop['bits_per_min'], '.2f')} bits/min "
+          f"in the loop against {fmt(loop['offline_bits_per_min'], '.2f')} offline per trial (medians over "
+          f"subjects), decoder {fmt(loop['decoder_travel_share'], '.0%')} of the travel")
+    print(f"wrote {args.out / 'results.json'}")
+    return 0
 
 
 def run_calibration_eval(args, event_map) -> int:

@@ -38,7 +38,8 @@ CHANCE_ALPHA = 0.05
 #: The section titles every report has (with a figure or with the sentence saying what is missing).
 SECTIONS = ("Session", "Signal check", "Calibration recording", "Power spectra",
             "ERD/ERS maps (C3, C4)", "CSP patterns (left vs right)",
-            "Calibration accuracy (cross-validated)", "Decoder", "Operating point", "Runs")
+            "Calibration accuracy (cross-validated)", "Decoder", "Operating point",
+            "Bit budget (goal selection)", "Runs")
 
 
 def build_report(session: SessionFolder) -> Path:
@@ -71,8 +72,10 @@ def _build(report, session: SessionFolder) -> None:
     manifest = _section(report, "Decoder", lambda: _decoder_section(report, session))
     if manifest is None:
         _sentence(report, "Operating point", "No decoder bundle, so no operating point (see above).")
+        _sentence(report, "Bit budget (goal selection)", "No decoder bundle, so no bit budget (see above).")
     else:
         _section(report, "Operating point", lambda: _operating_point_section(report, manifest))
+        _section(report, "Bit budget (goal selection)", lambda: _bit_budget_section(report, manifest))
     _section(report, "Runs", lambda: _runs_section(report, session))
 
 
@@ -421,6 +424,33 @@ def _operating_point_section(report, manifest: dict) -> None:
                + f": {picked.get('threshold')} (rest {_cell(picked.get('rest_false_movement'))}, "
                f"recall {_cell(picked.get('imagery_recall'))}).")
     _add_figure(report, fig, "Operating point", caption)
+
+
+def _bit_budget_section(report, manifest: dict) -> None:
+    """Where the decoder's bits go before the loop: per window, per cue, under goal selection's
+    rule (all on the operating-point session); the loop's own figure is a run's or a sweep's."""
+    from brave_sim.decode.selection import pick_rule
+    from brave_sim.study.plots import bit_waterfall
+
+    block = manifest.get("selection")
+    if not block or not block.get("tradeoff"):
+        raise _Missing("The decoder's calibration holds no goal-selection trade-off (bundles calibrated "
+                       "before it was written; calibrate again to get one).")
+    offline = block.get("offline") or {}
+    pick = pick_rule(block["tradeoff"], 1.0)
+    steps = [("offline, per window", (offline.get("per_window") or {}).get("bits_per_min")),
+             ("offline, per cue (trial)", (offline.get("per_cue") or {}).get("bits_per_min")),
+             ("selection rule (1 false/min at rest)", pick["bits_per_min"] if pick["within_budget"] else 0.0)]
+    fig = bit_waterfall(steps, "bits per minute on the operating-point session")
+    caption = (f"Left vs right, from the same stream as the operating point: independent "
+               f"{block.get('imagery_from_s', 0.5):g} s-late windows, each cue's windows voted, and goal "
+               f"selection's accumulated evidence under the rule the loop takes at 1 false selection a "
+               f"minute at rest (threshold {pick['threshold']:g}, weighting {pick.get('weighting', 'none')}, "
+               f"leak {pick.get('leak', 0):g}; "
+               + ("within the budget" if pick["within_budget"] else "no rule was within the budget: 0")
+               + "). The loop's figure (MI over the brain's proposals) comes from a run or a sweep "
+               "with control.design = 'goal_select'.")
+    _add_figure(report, fig, "Bit budget (goal selection)", caption)
 
 
 # ------------------------------------------------------------------ runs

@@ -1,4 +1,5 @@
-"""The study's figures: success and time heatmaps over (K_a, K_h), cumulative accuracy curves."""
+"""The study's figures: success and time heatmaps over (K_a, K_h), cumulative accuracy curves,
+and the bit budget's waterfall (where a decoder's bits/min go between offline and the arm)."""
 from __future__ import annotations
 
 import math
@@ -88,3 +89,23 @@ def accuracy_curves(sessions: dict[int, dict], path: Path, title: str, points: i
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def bit_waterfall(steps: list[tuple[str, float]], title: str, ylabel: str = "bits / min"):
+    """A bar per step of the bit budget, each labelled with its value and its share of the step
+    before it; returns the figure (the caller saves it or hands it to a report)."""
+    values = [float(v) if v is not None and np.isfinite(float(v)) else np.nan for _, v in steps]
+    fig, ax = plt.subplots(figsize=(8.0, 4.0), layout="constrained")
+    colors = ["#4c72b0"] * 2 + ["#dd8452"] + ["#55a868"] * max(0, len(values) - 3)
+    bars = ax.bar(range(len(values)), np.nan_to_num(values), color=colors[:len(values)])
+    for i, (bar, v) in enumerate(zip(bars, values)):
+        text = "n/a" if not np.isfinite(v) else f"{v:.2f}"
+        if i and np.isfinite(v) and np.isfinite(values[i - 1]) and values[i - 1] > 0:
+            text += f"\n({100 * v / values[i - 1]:.0f}% of the last)"
+        ax.text(bar.get_x() + bar.get_width() / 2, 0 if not np.isfinite(v) else v, text, ha="center",
+                va="bottom", fontsize=8)
+    ax.set_xticks(range(len(values)), [label for label, _ in steps], rotation=15, ha="right", fontsize=8)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.margins(y=0.25)
+    return fig

@@ -72,26 +72,12 @@ def _median(values):
 
 
 def waterfall(medians: dict, path: Path, title: str) -> None:
-    import matplotlib
+    from brave_sim.study.plots import bit_waterfall
 
-    matplotlib.use("Agg")
+    fig = bit_waterfall([(label, medians[key]) for key, label in STEPS], title, "bits / min (median over subjects)")
+    fig.savefig(path, dpi=110)
     import matplotlib.pyplot as plt
 
-    labels = [label for _, label in STEPS]
-    values = [medians[key] for key, _ in STEPS]
-    fig, ax = plt.subplots(figsize=(8.5, 4.2))
-    bars = ax.bar(range(len(values)), values, color=["#4c72b0", "#4c72b0", "#dd8452", "#55a868", "#55a868"])
-    for i, (bar, v) in enumerate(zip(bars, values)):
-        text = f"{v:.2f}"
-        if i and np.isfinite(values[i - 1]) and values[i - 1] > 0:
-            text += f"\n({100 * v / values[i - 1]:.0f}% of the last)"
-        ax.text(bar.get_x() + bar.get_width() / 2, v, text, ha="center", va="bottom", fontsize=8)
-    ax.set_xticks(range(len(values)), labels, rotation=15, ha="right", fontsize=8)
-    ax.set_ylabel("bits / min (median over subjects)")
-    ax.set_title(title, fontsize=10)
-    ax.margins(y=0.25)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 

@@ -20,7 +20,8 @@ FAST = ["--epochs", "1", "--members", "rf,cnn", "--no-ica", "--step", "50", "--q
 #: the synthetic wearer (cohort 7, subject 3, as tests/decode/test_operating_point.py uses)
 WEARER = ["--source", "synthetic", "--cohort-seed", "7", "--subject", "3", "--seed", "1003"]
 FIGURES = ("Power spectra", "ERD/ERS maps (C3, C4)", "CSP patterns (left vs right)",
-           "Calibration accuracy (cross-validated)", "Operating point", "Who moved the arm")
+           "Calibration accuracy (cross-validated)", "Operating point", "Bit budget (goal selection)",
+           "Who moved the arm")
 
 
 def check_fixture(bad="O2"):

@@ -6,11 +6,14 @@ For each subject of a goal-selection sweep (control.design = "goal_select"), in 
    deciding left vs right alone (the bundle manifest's `selection.offline.per_window`);
 2. offline, per cue: the windows of each cue voted (`selection.offline.per_cue`): what an
    offline evaluation reports per trial;
-3. the selection rule on the calibration session: the chosen threshold's sequential test
-   (`selection.tradeoff`, the row the loop takes at the scenario's rest budget);
-4. in the loop, per minute of selecting: the MI over the brain's proposals (independent
-   decisions: the evidence is cleared before each), from the sweep's episodes;
-5. in the loop, per minute of the episode: the same bits over the whole time the episodes ran
+3. accumulated on the calibration session with no rest budget: the best row of the trade-off
+   right at least half the time, whatever it fires at rest (what the budget costs is 3 - 4);
+4. the selection rule on the calibration session: the row the loop takes at the scenario's
+   rest budget (`selection.tradeoff`, brave_sim.decode.selection.pick_rule);
+5. in the loop, per minute of selecting: the MI over the brain's proposals (independent
+   decisions: the evidence is cleared before each), from the sweep's episodes; a selection
+   still open when an episode ended counts its time;
+6. in the loop, per minute of the episode: the same bits over the whole time the episodes ran
    (proposal, confirmation, the autonomy's reach and grasp, undos): what the wearer gets.
 
 The waterfall shows the medians over subjects and the drop at each step; budget.json holds
@@ -28,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 STEPS = (("offline_per_window", "offline, per window"), ("offline_per_cue", "offline, per cue (trial)"),
-         ("calibration_rule", "selection rule, calibration"), ("loop_selecting", "loop, per min selecting"),
+         ("calibration_unbounded", "accumulated, no rest budget"),
+         ("calibration_rule", "selection rule, within the budget"), ("loop_selecting", "loop, per min selecting"),
          ("loop_episode", "loop, per min of episode"))
 
 
@@ -42,6 +46,8 @@ def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
     from brave_sim.decode.selection import pick_rule
 
     pick = pick_rule(sel["tradeoff"], budget) if sel.get("tradeoff") else {}
+    usable = [r for r in sel.get("tradeoff") or [] if (r.get("accuracy") or 0.0) >= 0.5]
+    unbounded = max((r["bits_per_min"] for r in usable), default=0.0)
     summaries = [{"confusion": _confusion(r["goal_confusion"]), "selecting_min": float(r["goal_selecting_min"]),
                   "brain_proposals": int(float(r["goal_brain_proposals"])),
                   "brain_right": int(float(r["goal_brain_right"]))} for r in rows]
@@ -51,7 +57,9 @@ def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
     return {
         "offline_per_window": (offline.get("per_window") or {}).get("bits_per_min"),
         "offline_per_cue": (offline.get("per_cue") or {}).get("bits_per_min"),
-        "calibration_rule": pick.get("bits_per_min"),
+        "calibration_unbounded": unbounded,
+        "calibration_rule": (pick.get("bits_per_min") if pick.get("within_budget") and
+                             (pick.get("accuracy") or 0.0) >= 0.5 else 0.0),
         "loop_selecting": loop["bits_per_min"],
         "loop_episode": bits / episode_min if episode_min > 0 else math.nan,
         "threshold": pick.get("threshold"), "weighting": pick.get("weighting"), "leak": pick.get("leak"),

@@ -206,7 +206,13 @@ def human_summary(summary: dict) -> str:
     acc = summary.get("online_accuracy")
     lines.append(f"  decisions       {summary['decisions']} by {summary['decoder']}, online accuracy "
                  + (f"{acc:.2f}" if acc is not None else "n/a"))
-    if summary.get("itr_mi_bits_per_min") is not None:
+    goal = summary.get("goal_selection")
+    if goal:  # the 15 Hz decisions move nothing here: the proposals are the brain's decisions
+        lines.append(f"  goal selection  {goal['brain_proposals']} proposal(s) by the brain among "
+                     f"{goal['candidates']} cups, {goal['brain_right']} right, {goal['undone']} undone, "
+                     f"{60 * goal['selecting_min']:.1f} s selecting; the grasp chosen by "
+                     f"{goal['grasp_chosen_by'] or 'no one'}")
+    elif summary.get("itr_mi_bits_per_min") is not None:
         lines.append(f"  honest figures  {_fmt(summary.get('itr_mi_bits_per_min'), '.1f')} bits/min "
                      f"(mutual information, {summary.get('itr_decisions', 0)} independent decisions), "
                      f"balanced accuracy {_fmt(summary.get('balanced_online_accuracy'), '.2f')}, "

@@ -33,6 +33,7 @@ class DecisionStage:
         #: into the action the arm is told; None: the decision as the decoder gave it
         self.design = design
         self._shaped = design is not None and design.name != "discrete"
+        self._scores_raw = design is not None and design.name == "goal_select"
         self.simulated, self.threshold = simulated, threshold
         self.adapting = adapting and isinstance(decoder, Adaptable)
         self.history: AdaptationHistory | None = None
@@ -81,7 +82,9 @@ class DecisionStage:
         if self.history is not None:
             self.history.mark(label)
         self.decisions += 1
-        hit = int(label == intent)
+        # goal selection moves nothing on a decision (its â is 0): the decoder's own label is
+        # what it got right or wrong
+        hit = int((raw_label if self._scores_raw else label) == intent)
         self.correct += hit
         hits = self.by_intent.get(intent)
         if hits is None:

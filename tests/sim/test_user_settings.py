@@ -4,7 +4,7 @@ from brave_sim.scenario import Scenario
 from brave_sim.sim.user import UserSettings
 
 #: what the loop sets from the other sections (not [user] keys)
-LOOP_SET = {"drive_speed_rad_s", "nudge_step_rad", "step_from_arm", "word_s"}
+LOOP_SET = {"drive_speed_rad_s", "nudge_step_rad", "step_from_arm", "word_s", "directions"}
 
 
 def test_user_settings_are_the_user_section_plus_what_the_loop_sets():

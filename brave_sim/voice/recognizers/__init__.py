@@ -20,6 +20,11 @@ from brave_sim.voice.recognizers._base import KWS_SPLIT, MODELS_DIR, top_word
 DEFAULT_BACKEND = "fusion-embed"
 
 
+def _bcresnet(words, model_dir):
+    from brave_sim.voice.recognizers.bcresnet import BCResNetSpotter
+    return BCResNetSpotter(words, model_dir)
+
+
 def _fusion_embed(words, model_dir):
     from brave_sim.voice.recognizers.fusion_embed import EmbedKwsFusion
     return EmbedKwsFusion(words, model_dir)
@@ -42,7 +47,7 @@ def _whisper(words, model_dir):
 
 #: name -> factory(words, model_dir) of every shipped back-end
 _SHIPPED: dict[str, Callable] = {"fusion-embed": _fusion_embed, "fusion-whisper": _fusion_whisper,
-                                 "pocketsphinx": _pocketsphinx, "whisper": _whisper}
+                                 "pocketsphinx": _pocketsphinx, "whisper": _whisper, "bcresnet": _bcresnet}
 #: the shipped back-ends' names (the `--backend` choices)
 BACKENDS = tuple(_SHIPPED)
 _REGISTERED: dict[str, Callable] = {}

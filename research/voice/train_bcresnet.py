@@ -287,9 +287,14 @@ def decisions(p: np.ndarray, ok: np.ndarray, classes: list[str], threshold: floa
     return np.where(acc, top, -1)
 
 
-def calibrate(p, feats, classes, target: float) -> dict:
+def _rate(x: np.ndarray) -> float:
+    return float(np.mean(x)) if len(x) else float("nan")
+
+
+def calibrate(p, feats, classes, target: float, hold_dev_other: bool = False) -> dict:
     """The lowest threshold (0.005 steps) with false accepts <= target on the calibration speakers'
-    other speech and on the validation noise; figures per pool at that threshold."""
+    other speech and on the validation noise (and, with hold_dev_other, on the development `val`
+    speakers' other speech alone: on/off); figures per pool at that threshold."""
     y, ok, g = feats["yva"], feats["va_ok"], feats["va_group"]
     n_words = len(classes) - 2
     unk, sil = y == classes.index("_unknown_"), y == classes.index("_silence_")
@@ -300,21 +305,22 @@ def calibrate(p, feats, classes, target: float) -> dict:
     def figs(th):
         d = decisions(p, ok, classes, th)
         return {"threshold": round(float(th), 3),
-                "right": float(np.mean(d[real_cmd] == y[real_cmd])),
-                "right_dev_speakers": float(np.mean(d[real_cmd & dev] == y[real_cmd & dev])),
-                "fa_unknown": float(np.mean(d[unk] >= 0)), "fa_unknown_dev_speakers": float(np.mean(d[unk & dev] >= 0)),
-                "fa_noise": float(np.mean(d[sil] >= 0)),
-                "top_word_right": float(np.mean(p[real_cmd].argmax(1) == y[real_cmd]))}
+                "right": _rate(d[real_cmd] == y[real_cmd]),
+                "right_dev_speakers": _rate(d[real_cmd & dev] == y[real_cmd & dev]),
+                "fa_unknown": _rate(d[unk] >= 0), "fa_unknown_dev_speakers": _rate(d[unk & dev] >= 0),
+                "fa_noise": _rate(d[sil] >= 0),
+                "top_word_right": _rate(p[real_cmd].argmax(1) == y[real_cmd])}
 
     chosen = None
     for th in np.arange(0.0, 1.0, 0.005):
         f = figs(th)
-        if f["fa_unknown"] <= target and f["fa_noise"] <= target:
+        if f["fa_unknown"] <= target and f["fa_noise"] <= target and (
+                not hold_dev_other or f["fa_unknown_dev_speakers"] <= target):
             chosen = f
             break
     if chosen is None:
         raise SystemExit("no threshold meets the false-accept target")
-    return {"chosen": chosen, "target_fa": target,
+    return {"chosen": chosen, "target_fa": target, "hold_dev_other": hold_dev_other,
             "counts": {"command_words": int(real_cmd.sum()), "command_words_dev_speakers": int((real_cmd & dev).sum()),
                        "other_speech": int(unk.sum()), "other_speech_dev_speakers": int((unk & dev).sum()),
                        "noise_segments": int(sil.sum()), "vad_stopped": int((~ok).sum())},
@@ -365,6 +371,10 @@ def main(argv=None) -> int:
     p.add_argument("--copies", type=int, default=3)
     p.add_argument("--target-fa", type=float, default=0.01)
     p.add_argument("--features-only", action="store_true")
+    p.add_argument("--calibrate-only", action="store_true",
+                   help="print the calibration of the cached run; export nothing")
+    p.add_argument("--hold-dev-other", action="store_true",
+                   help="the threshold also holds the development val speakers' other speech to --target-fa")
     p.add_argument("--out", type=Path, default=BCRESNET_DIR)
     a = p.parse_args(argv)
     torch.set_num_threads(1)
@@ -382,8 +392,10 @@ def main(argv=None) -> int:
     else:
         model = train_net(feats, a.epochs, a.scale, a.seed)
         torch.save(model.state_dict(), weights)
-    cal = calibrate(val_probabilities(model, feats), feats, classes, a.target_fa)
+    cal = calibrate(val_probabilities(model, feats), feats, classes, a.target_fa, a.hold_dev_other)
     print(json.dumps(cal, indent=1), flush=True)
+    if a.calibrate_only:
+        return 0
     export(model, a.out, classes, cal, {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(a).items()})
     print(f"wrote {a.out} ({time.perf_counter() - t0:.0f} s)")
     return 0

@@ -78,3 +78,19 @@ def test_words_outside_the_vocabulary_are_never_answered(val_clips):
     for p in val_clips("stop", 2):
         word, _ = b.transcribe(read_wav(p))
         assert word in (None, "yes", "no")
+
+
+def test_its_look_is_a_rates_file_a_measured_voice_can_name():
+    """docs/results/voice/bcresnet_test/voice_eval.json (the one look) read as `voice.kind = "measured"`
+    reads it: the eight real words at their measured rows, each row a distribution."""
+    from pathlib import Path
+
+    from brave_sim.sim.voice_model import load_voice_rates
+
+    path = Path(__file__).resolve().parents[2] / "docs/results/voice/bcresnet_test/voice_eval.json"
+    assert json.loads(path.read_text())["backend"] == "bcresnet"
+    rates = load_voice_rates(path)
+    assert set(rates.measured) == {"down", "go", "left", "no", "right", "stop", "up", "yes"}
+    for word in DEFAULT.words:
+        words, p = rates.outcomes[word]
+        assert abs(sum(p) - 1.0) < 1e-9 and len(words) == len(p)

@@ -76,6 +76,7 @@ def test_a_small_real_loop_evaluation(data_dir, tmp_path):
     assert 0.0 <= loop["success_rate"] <= 1.0 and 0.0 <= loop["voice_alone"]["success_rate"] <= 1.0
     row = loop["per_subject"]["S003"]
     assert row["episodes"] == 2 and row["errors"] == 0
+    assert row["rule_in_sample"]  # one calibration recording: adapted and ruled on it
     manifest = json.loads((out / "loop" / "bundles" / "S003" / "manifest.json").read_text())
     assert manifest["adapted_from"]["method"] and manifest["selection"]["tradeoff"]
     assert manifest["selection"]["dead_s"] == pytest.approx(1.0 + 150 / 125)

@@ -5,9 +5,11 @@ and trial start; Euclidean alignment, so that a wearer's calibration can recentr
 test subject:
 
 1. the cohort bundle adapted on its --calibration recordings (brave_sim.decode.transfer_bundle,
-   as `brave calibrate --from` does);
-2. its operating point and its goal-selection rule chosen on those same calibration recordings
-   (brave_sim.decode.calibration_choices), never on its test recordings or an episode;
+   as `brave calibrate --from` does), all but the last when there are two or more;
+2. its operating point and its goal-selection rule chosen on its last calibration recording
+   (brave_sim.decode.calibration_choices), which the adaptation left out when there are two or
+   more (with one, both use it: in-sample, `rule_in_sample` in its row); never on its test
+   recordings or an episode;
 3. the scenario run for N episodes on fresh seeds by intent-driven replay of its --test
    recordings, and voice alone (K_a = 0) on the same seeds;
 4. beside it, the same adapted model's offline bit rates on the test recordings (per cue, i.e.
@@ -119,8 +121,11 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
     for subject in sorted(test):
         cal_raws = [read(f) for f in cal[subject]]
         bundle = out / "bundles" / subject
-        adapt_bundle(cohort, cal_raws, event_map, bundle, subjects=[subject] * len(cal_raws), log=lambda *a: None)
-        session = cal_raws[0] if len(cal_raws) == 1 else _concatenated(cal_raws)
+        # two or more calibration recordings: adapt on all but the last, choose the rule on the
+        # last (one the adapted model never saw); one: both on it (in-sample, said so)
+        adapt_on = cal_raws[:-1] if len(cal_raws) > 1 else cal_raws
+        adapt_bundle(cohort, adapt_on, event_map, bundle, subjects=[subject] * len(adapt_on), log=lambda *a: None)
+        session = cal_raws[-1]
         # the selection's evidence from the first window wholly past the trial start
         dead = float(options.tmin) + options.window / float(session.info["sfreq"])
         choose_operating_point(bundle, session, 0.05, log=lambda *a: None, chosen_on="calibration recordings",
@@ -138,7 +143,8 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
             runs[label] = [run_episode(sc, seed=s) for s in seeds]
         dec, alone = runs["decoder"], runs["voice_alone"]
         travel = _travel(dec)
-        row = {"episodes": len(dec), "successes": sum(bool(s["success"]) for s in dec),
+        row = {"rule_in_sample": len(cal_raws) == 1,
+               "episodes": len(dec), "successes": sum(bool(s["success"]) for s in dec),
                "success_rate": sum(bool(s["success"]) for s in dec) / len(dec),
                "voice_alone_success_rate": sum(bool(s["success"]) for s in alone) / len(alone),
                "bits_per_min": _loop_bits(dec), "offline_bits_per_min": per_cue,
@@ -168,12 +174,6 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
     }
     (out / "loop.json").write_text(json.dumps(loop, indent=1))
     return loop
-
-
-def _concatenated(raws):
-    import mne
-
-    return mne.concatenate_raws([r.copy() for r in raws])
 
 
 def _fmt(value) -> str:

@@ -148,6 +148,14 @@ def cell_stats(rows: list[dict], limit_s: float | None = None) -> dict:
     }
 
 
+def goal_row_summary(row: dict) -> dict:
+    """A sweep row's goal-selection columns (a dict or sweep.csv's text) as the episode summary
+    keys brave_sim.metrics.selection.pooled_selection_bits pools."""
+    return {"confusion": _confusion(row["goal_confusion"]), "selecting_min": float(row["goal_selecting_min"]),
+            "brain_proposals": int(float(row["goal_brain_proposals"])),
+            "brain_right": int(float(row["goal_brain_right"]))}
+
+
 def goal_stats(rows: list[dict], limit_s: float | None = None) -> dict | None:
     """Goal selection's figures of one cell (None without goal rows): the loop's MI bit rate
     over the brain's proposals pooled per subject (median over subjects, and all pooled), their
@@ -157,17 +165,11 @@ def goal_stats(rows: list[dict], limit_s: float | None = None) -> dict | None:
     goal_rows = [r for r in rows if _confusion(r.get("goal_confusion")) is not None]
     if not goal_rows:
         return None
-
-    def as_summary(r):
-        return {"confusion": _confusion(r["goal_confusion"]), "selecting_min": float(r["goal_selecting_min"]),
-                "brain_proposals": int(float(r["goal_brain_proposals"])),
-                "brain_right": int(float(r["goal_brain_right"]))}
-
     by_subject: dict = defaultdict(list)
     for r in goal_rows:
-        by_subject[str(r.get("subject", ""))].append(as_summary(r))
+        by_subject[str(r.get("subject", ""))].append(goal_row_summary(r))
     per_subject = {k: pooled_selection_bits(v) for k, v in sorted(by_subject.items())}
-    pooled = pooled_selection_bits([as_summary(r) for r in goal_rows])
+    pooled = pooled_selection_bits([goal_row_summary(r) for r in goal_rows])
     firsts = [str(r.get("goal_first_right")) in ("True", "1", "true") for r in goal_rows
               if str(r.get("goal_first_right")) not in ("", "None", "nan")]
     wins = [r for r in goal_rows if success_within(r, limit_s)]

@@ -28,8 +28,6 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
-
 STEPS = (("offline_per_window", "offline, per window"), ("offline_per_cue", "offline, per cue (trial)"),
          ("calibration_unbounded", "accumulated, no rest budget"),
          ("calibration_rule", "selection rule, within the budget"), ("loop_selecting", "loop, per min selecting"),
@@ -39,7 +37,7 @@ STEPS = (("offline_per_window", "offline, per window"), ("offline_per_cue", "off
 def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
     """One subject's five figures from its bundle's manifest and its sweep rows (K_a > 0)."""
     from brave_sim.metrics.selection import pooled_selection_bits
-    from brave_sim.study.aggregate import _confusion
+    from brave_sim.study.aggregate import goal_row_summary
 
     sel = manifest.get("selection") or {}
     offline = sel.get("offline") or {}
@@ -48,10 +46,7 @@ def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
     pick = pick_rule(sel["tradeoff"], budget) if sel.get("tradeoff") else {}
     usable = [r for r in sel.get("tradeoff") or [] if (r.get("accuracy") or 0.0) >= 0.5]
     unbounded = max((r["bits_per_min"] for r in usable), default=0.0)
-    summaries = [{"confusion": _confusion(r["goal_confusion"]), "selecting_min": float(r["goal_selecting_min"]),
-                  "brain_proposals": int(float(r["goal_brain_proposals"])),
-                  "brain_right": int(float(r["goal_brain_right"]))} for r in rows]
-    loop = pooled_selection_bits(summaries)
+    loop = pooled_selection_bits([goal_row_summary(r) for r in rows])
     episode_min = sum(float(r["sim_time_s"]) for r in rows) / 60.0
     bits = loop["bits_per_decision"] * loop["n_independent"] if loop["n_independent"] else 0.0
     return {
@@ -74,11 +69,6 @@ def subject_budget(manifest: dict, rows: list[dict], budget: float) -> dict:
     }
 
 
-def _median(values):
-    vals = [float(v) for v in values if v is not None and np.isfinite(float(v))]
-    return float(np.median(vals)) if vals else math.nan
-
-
 def waterfall(medians: dict, path: Path, title: str) -> None:
     from brave_sim.study.plots import bit_waterfall
 
@@ -90,6 +80,7 @@ def waterfall(medians: dict, path: Path, title: str) -> None:
 
 
 def main(argv=None) -> int:
+    from brave_sim.study.aggregate import _median
     from brave_sim.study.sweep import read_csv
     from brave_sim.study.sweep_file import load_sweep_file
 

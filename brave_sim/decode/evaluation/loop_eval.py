@@ -89,10 +89,18 @@ def _loop_bits(summaries: list[dict]) -> float:
                       [s.get("itr_minutes") for s in summaries])["bits_per_min"]
 
 
-def _travel(summaries: list[dict]) -> tuple[float, float]:
-    dec = sum((s.get("travel_rad") or {}).get("decoder_rad", 0.0) for s in summaries)
-    other = sum((s.get("travel_rad") or {}).get(k, 0.0) for s in summaries for k in ("voice_rad", "pose_rad"))
-    return dec, other
+def _travel(summaries: list[dict]) -> tuple[float, float, float]:
+    """Decoder, voice and pose travel (rad) summed over episodes' summaries."""
+    return tuple(sum((s.get("travel_rad") or {}).get(k, 0.0) for s in summaries)
+                 for k in ("decoder_rad", "voice_rad", "pose_rad"))
+
+
+def _share(travel) -> float | None:
+    """The decoder's share of `travel` (brave_sim.control.travel.decoder_share); None: nothing moved."""
+    from brave_sim.control.travel import decoder_share
+
+    share = decoder_share(*travel)
+    return None if math.isnan(share) else share
 
 
 def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, event_map: dict, *,
@@ -149,7 +157,7 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
                "voice_alone_success_rate": sum(bool(s["success"]) for s in alone) / len(alone),
                "bits_per_min": _loop_bits(dec), "offline_bits_per_min": per_cue,
                "offline_bits_per_min_per_window": _median(o["per_window"]["bits_per_min"] for o in offline),
-               "decoder_travel_share": travel[0] / (travel[0] + travel[1]) if sum(travel) > 0 else None,
+               "decoder_travel_share": _share(travel),
                "median_time_to_grasp_s": _median(s["time_to_grasp_s"] for s in dec if s["success"]),
                "errors": sum(1 for s in dec + alone if s.get("error"))}
         per_subject[subject] = row
@@ -159,14 +167,13 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
             f"{_fmt(per_cue)} offline per cue")
     all_dec = [s for dec, _, _ in rows for s in dec]
     all_alone = [s for _, alone, _ in rows for s in alone]
-    dec_rad = sum(t[0] for *_, t in rows)
-    other_rad = sum(t[1] for *_, t in rows)
+    pooled_travel = [sum(t[k] for *_, t in rows) for k in range(3)]
     loop = {
         "scenario": scenario.name, "episodes_per_subject": episodes, "seeds": seeds,
         "success_rate": sum(bool(s["success"]) for s in all_dec) / len(all_dec) if all_dec else None,
         "bits_per_min": _median(r["bits_per_min"] for r in per_subject.values()),
         "offline_bits_per_min": _median(r["offline_bits_per_min"] for r in per_subject.values()),
-        "decoder_travel_share": dec_rad / (dec_rad + other_rad) if dec_rad + other_rad > 0 else None,
+        "decoder_travel_share": _share(pooled_travel),
         "voice_alone": {"success_rate": (sum(bool(s["success"]) for s in all_alone) / len(all_alone)
                                          if all_alone else None)},
         "cohort_bundle": str(cohort), "train_options": options.model_dump(mode="json"),

@@ -3,7 +3,8 @@
     manifest.json      classes, channels, rate, window, filters, ICA matrix, ensemble parameters,
                        versions, metrics, and the sha256 of every other file
     weights.safetensors  torch state dicts ("lstm.*", "cnn.*") and the learned arrays
-                       ("rf.csp_filters", "ts.references/coef/intercept", "meta.*")
+                       ("rf.csp_filters", "csp.filters/coef/intercept", "ts.references/coef/intercept",
+                       "meta.*")
     forest.skops       the Random Forest (skops, loaded with an explicit trusted-type list)
     ensemble.onnx      the whole ensemble as one ONNX graph (optional)
     MODEL_CARD.md      optional documentation (kept when a bundle is re-saved; never parsed)
@@ -66,6 +67,8 @@ def save_bundle(model, path, metadata: dict | None = None, onnx: bool = True) ->
     for name, member in model.members_.items():
         if name == "rf":
             arrays["rf.csp_filters"] = np.asarray(member.csp_filters_, np.float64)
+        elif name == "csp":
+            arrays.update({f"csp.{k}": v for k, v in member.arrays().items()})
         elif name == "ts":
             from brave_sim.decode.models.tangent import tangent_arrays
 
@@ -176,6 +179,10 @@ def load_bundle(path):
         if name == "rf":
             member.csp_filters_ = arrays["rf.csp_filters"]
             member.forest_ = _load_forest(path / FOREST)
+        elif name == "csp":
+            from brave_sim.decode.models.baselines import restore_csp_lda
+
+            restore_csp_lda(member, {k[4:]: v for k, v in arrays.items() if k.startswith("csp.")}, classes)
         elif name == "ts":
             from brave_sim.decode.models.tangent import restore_tangent
 

@@ -1,7 +1,8 @@
 """ONNX export of a fitted BraveEnsemble as ONE graph: alignment, LSTM, CNN, RF features, forest,
-meta-classifier.
+CSP+LDA, meta-classifier.
 
-The torch part (alignment matrix, the two nets, window statistics and CSP log-variances) is
+The torch part (alignment matrix, the nets, window statistics and CSP log-variances, the CSP+LDA
+member's filters and discriminant) is
 exported by torch.onnx; the forest becomes a TreeEnsembleClassifier node; onnx.compose joins them, and the logistic
 regression is appended as MatMul + Add + Softmax. Inputs: "windows" (N, C, T) float32 µV, already
 ICA-cleaned. Outputs: "probabilities" (N, K) and "members" (N, K * n_members).
@@ -44,6 +45,12 @@ class _TorchPart(nn.Module):
         rf = ensemble.members_.get("rf")
         csp = rf.csp_filters_ if rf is not None else np.zeros((0, ensemble.n_channels_))
         self.register_buffer("csp", torch.tensor(csp, dtype=torch.float32))
+        lda = ensemble.members_.get("csp")
+        arrays = lda.arrays() if lda is not None else {"filters": np.zeros((0, ensemble.n_channels_)),
+                                                       "coef": np.zeros((1, 0)), "intercept": np.zeros(1)}
+        self.register_buffer("lda_filters", torch.tensor(arrays["filters"], dtype=torch.float32))
+        self.register_buffer("lda_coef", torch.tensor(arrays["coef"].T, dtype=torch.float32))
+        self.register_buffer("lda_intercept", torch.tensor(arrays["intercept"], dtype=torch.float32))
 
     def forward(self, x):
         if self.align is not None:
@@ -57,6 +64,14 @@ class _TorchPart(nn.Module):
                     s = torch.matmul(self.csp, x)
                     feats.append(torch.log(torch.clamp((s * s).mean(dim=-1), min=1e-20)))
                 outs.append(torch.cat(feats, dim=1))
+            elif n == "csp":  # CSPLDAClassifier.predict_proba on restored arrays
+                s = torch.matmul(self.lda_filters, x)
+                z = torch.matmul(torch.log((s * s).mean(dim=-1)), self.lda_coef) + self.lda_intercept
+                if self.lda_coef.shape[1] == 1:  # binary: sigmoid of the one discriminant
+                    p1 = torch.sigmoid(z)
+                    outs.append(torch.cat([1.0 - p1, p1], dim=1))
+                else:
+                    outs.append(torch.softmax(z, dim=1))
             else:
                 outs.append(torch.softmax(self.nets[n](x), dim=1))
         return tuple(outs)

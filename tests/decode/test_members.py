@@ -17,4 +17,4 @@ def test_every_registered_member_can_be_made_and_no_other():
 
 def test_bundles_hold_the_registered_members():
     assert BUNDLE_HOLDS is BUNDLED_MEMBERS and set(MEMBER_NAMES) <= set(GRAPH_MEMBERS)
-    assert "csp" in MEMBERS and "csp" not in BUNDLED_MEMBERS and "ts" not in GRAPH_MEMBERS
+    assert "csp" in MEMBERS and "csp" in GRAPH_MEMBERS and "ts" in BUNDLED_MEMBERS and "ts" not in GRAPH_MEMBERS

@@ -32,7 +32,12 @@ def make_csp_lda(n_components: int = 6, **_ignored):
 
 
 class CSPLDAClassifier(ClassifierMixin, BaseEstimator):
-    """The CSP+LDA baseline as an ensemble member: its `transform` gives the CSP log-variances."""
+    """The CSP+LDA baseline as an ensemble member: its `transform` gives the CSP log-variances.
+
+    A bundle holds it as three arrays (`arrays()`: the CSP filters in use, the LDA's weights and
+    intercept); `restore_csp_lda` rebuilds a member from them that computes the same
+    probabilities without MNE's or sklearn's fitted objects (and the ONNX graph computes them
+    from the same arrays)."""
 
     def __init__(self, n_components: int = 6):
         self.n_components = n_components
@@ -42,16 +47,45 @@ class CSPLDAClassifier(ClassifierMixin, BaseEstimator):
         self.classes_ = self.pipeline_.classes_
         return self
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """{filters (n_components, C), coef (1 or K, n_components), intercept}: all it computes with."""
+        if hasattr(self, "pipeline_"):
+            csp, lda = self.pipeline_
+            return {"filters": np.asarray(csp.filters_[:csp.n_components], np.float64),
+                    "coef": np.asarray(lda.coef_, np.float64),
+                    "intercept": np.asarray(lda.intercept_, np.float64)}
+        check_is_fitted(self, "filters_")
+        return {"filters": self.filters_, "coef": self.coef_, "intercept": self.intercept_}
+
     def predict_proba(self, X) -> np.ndarray:
-        check_is_fitted(self, "pipeline_")
-        return self.pipeline_.predict_proba(np.asarray(X, dtype=np.float64))
+        if hasattr(self, "pipeline_"):
+            return self.pipeline_.predict_proba(np.asarray(X, dtype=np.float64))
+        z = self.transform(X) @ self.coef_.T + self.intercept_
+        if self.coef_.shape[0] == 1:  # binary LDA: P(class 1) = sigmoid(z), as sklearn's
+            p1 = 1.0 / (1.0 + np.exp(-z[:, 0]))
+            return np.stack([1.0 - p1, p1], axis=1)
+        z = np.exp(z - z.max(axis=1, keepdims=True))
+        return z / z.sum(axis=1, keepdims=True)
 
     def predict(self, X) -> np.ndarray:
         return self.classes_[self.predict_proba(X).argmax(axis=1)]
 
     def transform(self, X) -> np.ndarray:
-        check_is_fitted(self, "pipeline_")
-        return self.pipeline_[0].transform(np.asarray(X, dtype=np.float64))
+        X = np.asarray(X, dtype=np.float64)
+        if hasattr(self, "pipeline_"):
+            return self.pipeline_[0].transform(X)
+        check_is_fitted(self, "filters_")
+        s = np.einsum("kc,nct->nkt", self.filters_, X)
+        return np.log((s * s).mean(axis=2))  # MNE CSP's average power, log=True
+
+
+def restore_csp_lda(member: CSPLDAClassifier, arrays: dict, classes) -> CSPLDAClassifier:
+    """A fitted CSP+LDA member from `CSPLDAClassifier.arrays()` (a bundle's "csp.*")."""
+    member.filters_ = np.asarray(arrays["filters"], np.float64)
+    member.coef_ = np.atleast_2d(np.asarray(arrays["coef"], np.float64))
+    member.intercept_ = np.atleast_1d(np.asarray(arrays["intercept"], np.float64))
+    member.classes_ = np.asarray(classes)
+    return member
 
 
 def make_ts_lr(C: float = 1.0, seed: int = 0, **_ignored):

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 class Member:
     """paper: one of the paper's three (the default ensemble, each also scored alone).
     bundled: how a bundle holds it: "net" (torch weights, inside the ONNX graph), "forest"
-    (CSP filters + skops forest, inside the graph), "beside" (arrays, run beside the graph: the
+    (CSP filters + skops forest, inside the graph), "linear" (arrays, inside the graph as
+    matrix products), "beside" (arrays, run beside the graph: the
     tangent space needs a matrix logarithm, which ONNX has no operator for), None: not at all."""
 
     paper: bool
@@ -24,7 +25,7 @@ MEMBERS: dict[str, Member] = {
     "cnn": Member(paper=True, bundled="net"),
     "rf": Member(paper=True, bundled="forest"),
     "ts": Member(paper=False, bundled="beside"),    # tangent space + LR (the TS+LR baseline)
-    "csp": Member(paper=False, bundled=None),       # CSP + shrinkage LDA (the CSP+LDA baseline)
+    "csp": Member(paper=False, bundled="linear"),   # CSP + shrinkage LDA (the CSP+LDA baseline)
     "eegnet": Member(paper=False, bundled="net"),   # EEGNet-8,2 (braindecode; the EEGNet baseline)
     "bplstm": Member(paper=False, bundled="net"),   # LSTM on mu/beta log band powers (issue 17)
 }
@@ -36,5 +37,5 @@ KNOWN_MEMBERS: tuple[str, ...] = tuple(MEMBERS)
 #: Members a bundle (safetensors + skops + ONNX) can hold.
 BUNDLED_MEMBERS: tuple[str, ...] = tuple(n for n, m in MEMBERS.items() if m.bundled)
 #: Bundled members that run inside the ONNX graph, and of those the torch nets.
-GRAPH_MEMBERS: tuple[str, ...] = tuple(n for n, m in MEMBERS.items() if m.bundled in ("net", "forest"))
+GRAPH_MEMBERS: tuple[str, ...] = tuple(n for n, m in MEMBERS.items() if m.bundled in ("net", "forest", "linear"))
 NET_MEMBERS: tuple[str, ...] = tuple(n for n, m in MEMBERS.items() if m.bundled == "net")

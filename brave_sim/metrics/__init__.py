@@ -3,7 +3,7 @@
     decisions  the honest closed-loop decision figures: mutual-information ITR, movement recall,
                false movements per minute at rest, balanced accuracy
     episode    Wolpaw's ITR over independent decisions, path efficiency, overshoot, accuracy
-               curves, Wilson and bootstrap intervals
+               curves, Wilson and bootstrap intervals, the median of what is finite
 
 Names are imported on first use (PEP 562), so a light importer does not pay for scipy.
 """
@@ -17,7 +17,7 @@ _EXPORTS = {
     "false_movements_per_min": "decisions", "movement_recall": "decisions",
     "mutual_information_bits": "decisions", "mutual_information_itr": "decisions",
     "pooled_itr": "decisions",
-    "bootstrap_interval": "episode", "cumulative_accuracy": "episode",
+    "bootstrap_interval": "episode", "finite_median": "episode", "cumulative_accuracy": "episode",
     "independent_decisions": "episode", "information_transfer_rate": "episode",
     "overshoot": "episode", "path_efficiency": "episode", "resample_curve": "episode",
     "wilson_interval": "episode", "wolpaw_bits": "episode", "trial_vote": "decisions",

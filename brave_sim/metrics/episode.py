@@ -17,6 +17,20 @@ from scipy import stats
 
 
 # ---------------------------------------------------------------- confidence intervals
+def finite_median(values, empty=None):
+    """The median of the finite numbers among `values` (None, NaN and non-numbers left out);
+    `empty` when there are none."""
+    vals = []
+    for v in values:
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            continue
+        if math.isfinite(f):
+            vals.append(f)
+    return float(np.median(vals)) if vals else empty
+
+
 def wilson_interval(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a success rate; (nan, nan) for n == 0."""
     if n <= 0:

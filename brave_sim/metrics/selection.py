@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from brave_sim.metrics.decisions import mutual_information_bits, pooled_itr
+from brave_sim.metrics.decisions import pooled_itr
 
 
 def selection_summary(goal: int, candidates: int, proposals: list, success: bool,
@@ -47,8 +47,3 @@ def pooled_selection_bits(summaries: list[dict]) -> dict:
     if not n and out["minutes_selecting"] > 0:  # selected all along, decided nothing: no bits
         out.update(bits_per_min=0.0, bits_per_decision=0.0)
     return out
-
-
-def chance_bits(candidates: int) -> float:
-    """Bits of a perfect choice among `candidates` (the ceiling of one decision)."""
-    return float(mutual_information_bits(np.eye(candidates)))

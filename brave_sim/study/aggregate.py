@@ -9,7 +9,7 @@ import numpy as np
 
 from brave_sim.control.travel import decoder_share
 from brave_sim.metrics.decisions import pooled_itr
-from brave_sim.metrics.episode import bootstrap_interval, wilson_interval
+from brave_sim.metrics.episode import bootstrap_interval, finite_median, wilson_interval
 from brave_sim.study.session import pooled_hitl_gain
 
 
@@ -31,8 +31,7 @@ def _mean(values) -> float:
 
 
 def _median(values) -> float:
-    vals = _finite(values)
-    return float(np.median(vals)) if vals else math.nan
+    return finite_median(values, math.nan)
 
 
 #: The honest decision and travel figures each cell, `best` and `best_with_decoder` carry.

@@ -1,7 +1,7 @@
 """Goal selection's figures (brave_sim/metrics/selection.py)."""
 import pytest
 
-from brave_sim.metrics.selection import chance_bits, pooled_selection_bits, selection_summary
+from brave_sim.metrics.selection import pooled_selection_bits, selection_summary
 
 
 def test_an_episode_counts_only_the_brains_proposals_and_who_chose_the_grasp():
@@ -21,7 +21,6 @@ def test_perfect_choices_pool_to_one_bit_each_per_minute_of_selecting():
     assert out["bits_per_decision"] == pytest.approx(1.0)
     assert out["bits_per_min"] == pytest.approx(10.0)  # 4 bits in 24 s
     assert out["accuracy"] == 1.0 and out["seconds_per_decision"] == pytest.approx(6.0)
-    assert chance_bits(4) == pytest.approx(2.0)
 
 
 def test_choices_that_ignore_the_goal_carry_no_bits():

@@ -27,9 +27,8 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
-
 from brave_sim.errors import BraveError
+from brave_sim.metrics.episode import finite_median
 
 #: cues of each movement class a subject's test recordings need for one episode to replay
 MIN_CUES_PER_CLASS = 2
@@ -69,11 +68,6 @@ def check_loop_inputs(scenario, origin: str, cal: dict, test: dict, event_map: d
         if short:
             raise BraveError(f"--loop: the test recordings of {subject} hold {counts[short[0]]} {short[0]!r} "
                              f"cue(s); an episode replays at least {MIN_CUES_PER_CLASS} of each class.")
-
-
-def _median(values) -> float | None:
-    vals = [float(v) for v in values if v is not None and np.isfinite(float(v))]
-    return float(np.median(vals)) if vals else None
 
 
 def _loop_bits(summaries: list[dict]) -> float:
@@ -142,7 +136,7 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
         offline = [offline_bits(stream_session(decoder, read(f), event_map=event_map),
                                 decoder.window / float(decoder.manifest["sfreq"]))
                    for f in test[subject]]
-        per_cue = _median(o["per_cue"]["bits_per_min"] for o in offline)
+        per_cue = finite_median(o["per_cue"]["bits_per_min"] for o in offline)
         source = "intent-replay:" + ",".join(str(Path(f).resolve()) for f in test[subject])
         runs = {}
         for label, ka in (("decoder", scenario.control.ka), ("voice_alone", 0.0)):
@@ -156,9 +150,9 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
                "success_rate": sum(bool(s["success"]) for s in dec) / len(dec),
                "voice_alone_success_rate": sum(bool(s["success"]) for s in alone) / len(alone),
                "bits_per_min": _loop_bits(dec), "offline_bits_per_min": per_cue,
-               "offline_bits_per_min_per_window": _median(o["per_window"]["bits_per_min"] for o in offline),
+               "offline_bits_per_min_per_window": finite_median(o["per_window"]["bits_per_min"] for o in offline),
                "decoder_travel_share": _share(travel),
-               "median_time_to_grasp_s": _median(s["time_to_grasp_s"] for s in dec if s["success"]),
+               "median_time_to_grasp_s": finite_median(s["time_to_grasp_s"] for s in dec if s["success"]),
                "errors": sum(1 for s in dec + alone if s.get("error"))}
         per_subject[subject] = row
         rows.append((dec, alone, travel))
@@ -171,8 +165,8 @@ def run_loop_eval(scenario, origin: str, train_files, cal_files, test_files, eve
     loop = {
         "scenario": scenario.name, "episodes_per_subject": episodes, "seeds": seeds,
         "success_rate": sum(bool(s["success"]) for s in all_dec) / len(all_dec) if all_dec else None,
-        "bits_per_min": _median(r["bits_per_min"] for r in per_subject.values()),
-        "offline_bits_per_min": _median(r["offline_bits_per_min"] for r in per_subject.values()),
+        "bits_per_min": finite_median(r["bits_per_min"] for r in per_subject.values()),
+        "offline_bits_per_min": finite_median(r["offline_bits_per_min"] for r in per_subject.values()),
         "decoder_travel_share": _share(pooled_travel),
         "voice_alone": {"success_rate": (sum(bool(s["success"]) for s in all_alone) / len(all_alone)
                                          if all_alone else None)},

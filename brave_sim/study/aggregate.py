@@ -198,6 +198,8 @@ def gain_cells(rows: list[dict], limit_s: float | None = None) -> list[dict]:
         goal = goal_stats(groups[key], limit_s)
         if goal is not None:
             cell["goal_selection"] = goal
+        if key[0] == 0 and any("goal_chosen_by" in r for r in groups[key]):
+            cell["goal_select_voice_alone"] = True  # goal selection at K_a = 0: the brain chose nothing
     return cells
 
 
@@ -238,6 +240,8 @@ def summarize(rows: list[dict], limit_s: float | None = None, extra: dict | None
         "hitl_accuracy_gain_all_gains_ci": overall["ci"],
         "cells": cells,
     }
+    if best.get("goal_select_voice_alone"):
+        summary["best"]["goal_select_voice_alone"] = True
     decoder_cells = [c for c in cells if c["ka"] > 0]
     if decoder_cells:
         # K_a = 0 moves nothing by the decoder, so it has no HITL gain: the best cell where the

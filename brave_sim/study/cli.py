@@ -218,6 +218,9 @@ def honest_line(cell: dict) -> str:
         value = cell.get(key)
         return "n/a" if value is None or value != value else format(value, spec)
 
+    if cell.get("goal_select_voice_alone"):  # nothing imagined, nothing proposed: no decoder figure
+        return ("goal selection without a brain proposal (voice alone: the user imagines nothing, "
+                "so the decoder's figures say nothing)")
     if cell.get("goal_selection"):  # the 15 Hz decisions move nothing: the chosen goals do
         return (f"the brain chose the goal of {num('decoder_travel_share', '.0%')} of the joint travel "
                 "(goal selection: its proposals are the decisions)")

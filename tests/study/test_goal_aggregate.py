@@ -56,3 +56,18 @@ def test_the_decoders_cell_carries_the_loops_bits_and_voice_alone_stands_beside_
     assert on_disk["voice_alone"]["episodes"] == 8 and on_disk["best_with_decoder"]["bits_per_min"] == 2.0
     back = read_csv(tmp_path / "sweep.csv")
     assert json.loads(back[-1]["goal_confusion"]) == [[0, 0], [0, 0]] and back[-1]["goal_chosen_by"] == ""
+
+
+def test_voice_alone_goal_selection_prints_no_decoder_figures():
+    """At K_a = 0 the choosing user imagines nothing: the decoder's idle is always "right", so
+    its accuracy and Wolpaw rate must not be printed as figures of the cell."""
+    from brave_sim.study.aggregate import summarize
+    from brave_sim.study.cli import honest_line
+
+    rows = [{"ka": 0.0, "kh": 0.12, "seed": s, "subject": 0, "success": s % 2 == 0, "time_to_grasp_s": 6.0,
+             "goal_confusion": [[0, 0], [0, 0]], "goal_selecting_min": 0.0, "goal_brain_proposals": 0,
+             "goal_brain_right": 0, "goal_first_right": True, "goal_undone": 0, "goal_chosen_by": "default",
+             "balanced_online_accuracy": 1.0, "itr_wolpaw_bits_per_min": 79.2}
+            for s in range(4)]
+    line = honest_line(summarize(rows, 60.0)["best"])
+    assert "voice alone" in line and "Wolpaw" not in line and "balanced" not in line

@@ -2,7 +2,8 @@
 
 Sections, in the flow's order: the session (steps on record), the signal check, the calibration
 recording (PSDs, C3/C4 ERD/ERS maps per class, CSP patterns, a cross-validated confusion matrix
-against chance), the decoder and its operating point, the runs (who moved the arm, time to
+against chance, and its confound audit: the same cross-validation on what the eyes explain better
+than the brain), the decoder and its operating point, the runs (who moved the arm, time to
 grasp). A part the folder does not hold yet, or holds damaged, is one sentence in its section:
 the report is built at any point of a session and never fails for a missing step.
 
@@ -38,7 +39,8 @@ CHANCE_ALPHA = 0.05
 #: The section titles every report has (with a figure or with the sentence saying what is missing).
 SECTIONS = ("Session", "Signal check", "Calibration recording", "Power spectra",
             "ERD/ERS maps (C3, C4)", "CSP patterns (left vs right)",
-            "Calibration accuracy (cross-validated)", "Decoder", "Operating point",
+            "Calibration accuracy (cross-validated)", "Confound audit (calibration)", "Decoder",
+            "Operating point",
             "Bit budget (goal selection)", "Runs")
 
 
@@ -63,7 +65,8 @@ def _build(report, session: SessionFolder) -> None:
     raw = _section(report, "Calibration recording", lambda: _calibration_section(report, session))
     calibration_parts = (("Power spectra", _psd_section), ("ERD/ERS maps (C3, C4)", _erd_section),
                          ("CSP patterns (left vs right)", _csp_section),
-                         ("Calibration accuracy (cross-validated)", _accuracy_section))
+                         ("Calibration accuracy (cross-validated)", _accuracy_section),
+                         ("Confound audit (calibration)", _audit_section))
     for title, part in calibration_parts:
         if raw is None:
             _sentence(report, title, "Nothing to compute this from: see the calibration recording above.")
@@ -361,6 +364,87 @@ def _accuracy_section(report, title, raw) -> None:
                f"(binomial bound, Combrisson & Jerbi 2015): {verdict}. This is a check of the "
                "recording, not of the session's decoder, which was trained on all of it.")
     _add_figure(report, fig, title, caption)
+
+
+def _cv_accuracy(raw, band, tmin: float, tmax: float, picks, seed: int = 0) -> tuple[float, int]:
+    """Left-vs-right CSP+LDA, stratified k-fold as `cross_validated_accuracy`: (accuracy, trials)."""
+    from sklearn.model_selection import StratifiedKFold, cross_val_predict
+
+    from brave_sim.decode.models.baselines import make_csp_lda
+
+    filtered = raw.copy().filter(*band, verbose="error")
+    epochs = _epochs(filtered, tmin, tmax, classes=("left", "right"), picks=list(picks))
+    inverse = {v: k for k, v in epochs.event_id.items()}
+    y = np.array([inverse[e] for e in epochs.events[:, 2]])
+    smallest = min((int(np.sum(y == c)) for c in ("left", "right")), default=0)
+    if len(set(y)) < 2 or smallest < 2:
+        raise _Missing("The audit needs at least two left and two right trials; the recording has "
+                       f"{int(np.sum(y == 'left'))} left and {int(np.sum(y == 'right'))} right.")
+    X = epochs.get_data(copy=False).astype(np.float64)
+    cv = StratifiedKFold(n_splits=min(CV_FOLDS, smallest), shuffle=True, random_state=seed)
+    predicted = cross_val_predict(make_csp_lda(n_components=min(6, X.shape[1])), X, y, cv=cv)
+    return float(np.mean(predicted == y)), len(y)
+
+
+def calibration_audit(raw, seed: int = 0) -> dict:
+    """The confound audit of a calibration recording (brave_sim.decode.evaluation.audit's parts,
+    on this one wearer): left-vs-right CSP+LDA cross-validated as the accuracy section does, on
+    all channels, on the ocular channels alone, on 0.5-4 Hz alone, and in windows from the cue
+    on all and on the ocular channels. `reads_eyes` when the ocular-only score, or an ocular
+    window overlapping the imagery span, is above both the issue's 0.55 and this many trials'
+    chance bound (a small calibration cannot show 0.56 is not chance)."""
+    import mne
+
+    from brave_sim.decode.evaluation.audit import OCULAR_LIMIT, SLOW_BAND, TIME_WINDOWS, ocular_channels
+
+    eeg = [raw.ch_names[i] for i in mne.pick_types(raw.info, eeg=True)]
+    ocular, kind = ocular_channels(eeg)
+    if not ocular:
+        raise _Missing("The montage has none of the ocular (Fp1, Fp2, F7, F8) or frontal channels, "
+                       "so the eyes cannot be audited; the other sections stand.")
+    trial_s = _trial_seconds(raw)
+    full, n = _cv_accuracy(raw, MI_BAND, MI_WINDOW_START_S, trial_s, eeg, seed)
+    out = {"trials": n, "ocular_channels": list(ocular), "ocular_kind": kind, "all": full,
+           "ocular_only": _cv_accuracy(raw, MI_BAND, MI_WINDOW_START_S, trial_s, ocular, seed)[0],
+           "below_4hz": _cv_accuracy(raw, SLOW_BAND, MI_WINDOW_START_S, trial_s, eeg, seed)[0],
+           "windows_s": [], "time_all": [], "time_ocular": []}
+    for a, b in TIME_WINDOWS:
+        b = min(b, trial_s)
+        if b - a < 0.3:
+            continue
+        out["windows_s"].append((a, b))
+        out["time_all"].append(_cv_accuracy(raw, MI_BAND, a, b, eeg, seed)[0])
+        out["time_ocular"].append(_cv_accuracy(raw, MI_BAND, a, b, ocular, seed)[0])
+    out["bound"] = max(OCULAR_LIMIT, chance_bound(n, 2))
+    judged = [out["ocular_only"]] + [acc for (a, b), acc in zip(out["windows_s"], out["time_ocular"])
+                                     if b > MI_WINDOW_START_S + 1e-9]
+    out["ocular_max"] = max(judged)
+    out["reads_eyes"] = bool(out["ocular_max"] > out["bound"])
+    return out
+
+
+def _audit_section(report, title, raw) -> None:
+    res = calibration_audit(raw)
+    rows = [("all channels", res["all"]), (f"{res['ocular_kind']} channels alone ({', '.join(res['ocular_channels'])})",
+                                            res["ocular_only"]), ("0.5-4 Hz alone", res["below_4hz"])]
+    rows += [(f"{a:+.1f} to {b:+.1f} s from the cue: all / {res['ocular_kind']}", f"{x:.0%} / {o:.0%}")
+             for (a, b), x, o in zip(res["windows_s"], res["time_all"], res["time_ocular"])]
+    table = _table(("input (left vs right, CSP+LDA)", "cross-validated accuracy"),
+                   [(k, f"{v:.0%}" if isinstance(v, float) else v) for k, v in rows])
+    verdict = (f"READS THE EYES: the {res['ocular_kind']} channels alone reach {res['ocular_max']:.0%}, above "
+               f"{res['bound']:.0%} (the larger of 55 % and the chance bound for {res['trials']} trials). "
+               "What this calibration decodes may be where the wearer looked, not what they imagined."
+               if res["reads_eyes"] else
+               f"No sign of the eyes: the {res['ocular_kind']} channels alone reach at most "
+               f"{res['ocular_max']:.0%}, within {res['bound']:.0%} (the larger of 55 % and the chance "
+               f"bound for {res['trials']} trials).")
+    note = ("<p>The same stratified cross-validation as the accuracy above, on inputs the eyes explain "
+            "better than the brain (brave_sim.decode.evaluation.audit; docs/evaluation.md). A rise in the "
+            "first 0.6 s after the cue, before imagery's ERD can build, points to the eyes or a visual "
+            "response. Judged: the ocular-only score and every ocular window that reaches past "
+            f"{MI_WINDOW_START_S:g} s.</p>")
+    report.add_html(f"<p><b>{html.escape(verdict)}</b></p>" + table + note, title=title,
+                    tags=("calibration", "audit"))
 
 
 # ------------------------------------------------------------------ decoder, operating point

@@ -116,6 +116,8 @@ def test_the_report_of_a_whole_session_renders_every_section_with_its_figures(se
     n_trials = 3 * 4
     assert "Stratified 4-fold cross-validation" in text and "Combrisson & Jerbi 2015" in text
     assert f"exceeds {chance_bound(n_trials, 3):.1%}" in text
+    # the confound audit of the same calibration, with its verdict
+    assert ("No sign of the eyes" in text or "READS THE EYES" in text) and "0.5-4 Hz alone" in text
     # the run: who moved the arm, as the run's own summary says
     summary = json.loads((session.path / "runs" / "1" / "summary.json").read_text())
     assert f"{summary['decoder_travel_share']:.4g}" in text

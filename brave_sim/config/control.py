@@ -97,6 +97,14 @@ class GoalSelectControl(_Control):
     evidence_clip: float = Field(2.0, gt=0, le=20)
     #: evidence counts from this long after the set in play changed (the wearer sees the change)
     selection_dead_s: float = Field(0.5, ge=0, le=10)
+    #: a model of the autonomy's vision error: per episode each candidate's perceived bearing
+    #: (base yaw) is off by a draw from N(0, this) (rad), from a stream of its own; the grasp plan
+    #: is built on the perceived bearing, the physics keeps the true cup (0: exact vision)
+    vision_error_rad: float = Field(0.0, ge=0, le=0.5)
+    #: the paper's law for fine adjustment of the base while the proposed / confirmed candidate
+    #: is approached (phases "proposed" and "reach"): the base target is the plan's plus an
+    #: offset moved by K_a * a(t) + K_h * H(t) each decision (brave_sim.control.goal_selection)
+    fine_adjust: bool = False
 
 
 CONTROL_KINDS = Kinds("control", {"design": (("discrete", "voice_gated", "velocity", "goal_select"), "discrete")},

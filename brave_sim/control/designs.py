@@ -208,7 +208,10 @@ def make_design(control, decoder, events=None, origin: str = "scenario", *, scen
         return GoalSelect(scene.plans, scene.plan_targets, scene.start, rule["threshold"] or 1.0,
                           clip=control.evidence_clip, dead_s=control.selection_dead_s,
                           use_decoder=control.ka > 0, events=events, weighting=rule["weighting"],
-                          leak=rule["leak"])
+                          leak=rule["leak"], fine_adjust=control.fine_adjust, ka=control.ka,
+                          kh=control.kh, limits=getattr(scene, "limits", None),
+                          vision_errors=(getattr(scene, "vision_errors", None)
+                                         if control.vision_error_rad > 0 else None))
     if control.design == "voice_gated":
         margin = control.gate_margin
         if margin is None:

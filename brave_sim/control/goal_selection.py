@@ -13,6 +13,18 @@ play again with the evidence cleared). "stop" holds the arm; "go" after it resum
 Voice alone (K_a = 0: imagery moves nothing): no evidence counts, and "go" while selecting
 proposes the candidate nearest the hand's bearing; that is all voice can do here, by chance.
 
+Fine adjustment (`fine_adjust`, off by default): the plans are the autonomy's, built on the
+bearings it perceives (`control.vision_error_rad` models its error), so the hand may stand
+beside the cup. While the candidate is proposed or reached for (phases FINE_PHASES, before the
+grip closes) each decision moves the base target by the paper's law (brave_sim.control.hitl.
+hitl_update, clipped to the joint ranges), offset += K_a * a(t) + K_h * H(t): a(t) is the side
+as the selection reads it, YAW_OF_SIDE (left: +1, toward the larger yaw; right: -1; idle: 0),
+the opposite of the continuous design's base sign, so one imagined side means one direction
+in the whole design; H(t) = 0, the vocabulary has no direction words here (the wearer's
+correction is the "no" that undoes the goal). Steps count from `dead_s` after the proposal
+(the wearer sees it first, as the evidence). Every later stage (reach, close, lift) keeps the
+offset; a new proposal starts it at 0.
+
 The rule (threshold, and how evidence is weighted and leaks: e = (1 - leak) e + x, x times
 1 - p_idle with weighting "not_idle") is the scenario's when it sets `selection_threshold`, else
 the wearer's own from its bundle's calibration (manifest `selection.tradeoff`,
@@ -23,6 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from brave_sim.control.hitl import hitl_update
 from brave_sim.control.travel import TravelLedger
 from brave_sim.decode.selection import evidence_step, pick_rule
 from brave_sim.errors import BraveError
@@ -33,6 +46,11 @@ from brave_sim.interfaces import Decision
 SETTLE_S = {"reach": 0.4, "close": 0.8}
 #: how close the smoothed command must come to a stage's target (rad) to count as there
 ARRIVED_RAD = 0.01
+#: the phases in which fine adjustment moves the base (before the grip closes)
+FINE_PHASES = ("proposed", "reach")
+#: a(t) of fine adjustment: the side the wearer imagines, as the selection reads it (the
+#: larger-yaw half is the left one, `split`), so left turns the base toward the larger yaw
+YAW_OF_SIDE = {"left": +1, "right": -1}
 
 
 def split(candidates: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[int, ...]]:
@@ -64,7 +82,8 @@ class GoalSelect:
 
     def __init__(self, plans: list[dict], plan_targets, start: np.ndarray, threshold: float, *,
                  clip: float = 2.0, dead_s: float = 0.5, use_decoder: bool = True, events=None,
-                 weighting: str = "none", leak: float = 0.0):
+                 weighting: str = "none", leak: float = 0.0, fine_adjust: bool = False,
+                 ka: float = 0.0, kh: float = 0.0, limits=None, vision_errors=None):
         if len(plans) < 2:
             raise BraveError("control.design = 'goal_select' needs task.candidates >= 2.")
         if not threshold > 0:
@@ -75,6 +94,14 @@ class GoalSelect:
         self.threshold, self.clip, self.dead_s = float(threshold), float(clip), float(dead_s)
         self.weighting, self.leak = weighting, float(leak)
         self.use_decoder, self.events = bool(use_decoder), events
+        self.fine_adjust, self.ka, self.kh, self.limits = bool(fine_adjust), float(ka), float(kh), limits
+        if self.fine_adjust and limits is None:
+            raise BraveError("goal selection's fine adjustment needs the arm's joint limits.")
+        #: the perceived bearing minus the true one of each candidate (for the summary), or None
+        self.vision_errors = None if vision_errors is None else [float(e) for e in vision_errors]
+        #: the fine adjustment's base offset from the proposed plan's bearing (rad), and its steps
+        self.offset = 0.0
+        self.fine_steps = {"left": 0, "right": 0}
         self.targets = np.asarray(start, float).copy()
         self.phase = "selecting"  # selecting -> proposed -> reach -> close -> lift
         self.in_play: tuple[int, ...] = tuple(range(len(plans)))
@@ -107,8 +134,11 @@ class GoalSelect:
 
     # ------------------------------------------------------------ the decoder's evidence
     def shape(self, decision: Decision, t: float) -> Decision:
-        """Accumulate the decision's evidence while selecting; the HITL law gets â = 0 (the
-        autonomy moves the arm, imagery only chooses)."""
+        """Accumulate the decision's evidence while selecting (with fine adjustment, step the
+        base while approaching); the HITL law gets â = 0 (the autonomy moves the arm)."""
+        if (self.fine_adjust and self.phase in FINE_PHASES and self.use_decoder and not self.stopped
+                and t - self._since >= self.dead_s):  # from dead_s after the proposal, as the evidence
+            self._fine_step(YAW_OF_SIDE.get(decision.label, 0))
         if self.phase == "selecting" and self.use_decoder and not self.stopped and t - self._since >= self.dead_s:
             p = decision.probabilities
             x = evidence_step(float(p.get("left", 0.0)), float(p.get("right", 0.0)), self.clip,
@@ -119,6 +149,19 @@ class GoalSelect:
                 self._choose("left" if self.evidence > 0 else "right", t)
         label = "idle"
         return Decision(decision.t, label, 0, decision.confidence, decision.probabilities, decision.latency_s)
+
+    def _fine_step(self, action: int) -> None:
+        """One step of the paper's law on the base: K_a * a(t) + K_h * H(t), H(t) = 0."""
+        if action == 0:
+            return
+        before = self.targets
+        self.targets = before.copy()  # the base alone moves (and alone is clipped to its range)
+        self.targets[0] = hitl_update(before, action, 0.0, self.ka, self.kh, (0,), self.limits)[0]
+        self.offset = float(self.targets[0] - self.plans[self.chosen]["base"])
+        self.fine_steps["left" if action > 0 else "right"] += 1
+        self.travel.step(before, self.targets, self.targets)  # the decoder's (a brain-chosen goal)
+        self._goal_travel += float(np.sum(np.abs(self.targets - before)))
+        self._stage_reached = None  # the target moved: arrival is judged anew
 
     def _choose(self, side: str, t: float) -> None:
         left, right = split(self.in_play)
@@ -134,7 +177,7 @@ class GoalSelect:
 
     def _propose(self, candidate: int, t: float, how: str) -> None:
         self.phase, self.chosen = "proposed", int(candidate)
-        self._goal_travel = 0.0
+        self._goal_travel, self.offset = 0.0, 0.0
         self.proposals.append([round(self._began, 6), round(t, 6), self.chosen, how, None])
         self._stage(t, "aim")
         self._log(t, {"event": "goal_proposed", "candidate": self.chosen, "how": how})
@@ -185,6 +228,10 @@ class GoalSelect:
         self._stage_name = stage
         before = self.targets
         self.targets = np.asarray(self._plan_targets(self.plans[self.chosen], stage), float)
+        if self.fine_adjust:  # the bearing as adjusted, within the base's range
+            adjusted = self.targets.copy()
+            adjusted[0] += self.offset
+            self.targets[0] = self.limits.clip(adjusted)[0]
         self._stage_reached = None
         if self.proposals and self.proposals[-1][3] == "brain":
             self.travel.step(before, self.targets, self.targets)
@@ -216,4 +263,8 @@ class GoalSelect:
                 "selection_leak": self.leak, "evidence_clip": self.clip, "dead_s": self.dead_s,
                 "candidates": len(self.plans), "choices": self.choices, "proposals": self.proposals,
                 "undone": self.undone, "evidence_decisions": self.evidence_decisions,
-                "final_phase": self.phase}
+                "final_phase": self.phase,
+                **({"fine_adjust": {"offset_rad": round(self.offset, 6), "steps": dict(self.fine_steps),
+                                    "ka": self.ka}} if self.fine_adjust else {}),
+                **({"vision_error_rad": [round(e, 6) for e in self.vision_errors]}
+                   if self.vision_errors is not None else {})}

@@ -91,7 +91,7 @@ class _Episode:
         self.decoder = make_decoder(sc, self.rng_decoder)
         filt = make_filter(sc, self.source, self.decoder)
         self.voice = make_voice(sc, self.rng_voice, self.clock, self.seed)
-        scene = goal_scene_for(self.backend, sc)
+        scene = goal_scene_for(self.backend, sc, self.seed)
         self.design = make_design(sc.control, self.decoder, self.events, f"scenario {sc.name!r}", scene=scene)
         user = make_user(sc, plan, self.voice, self.rng_user, self.design, scene)
         controller, smoother = make_controller(sc, limits, self.backend.read().positions)

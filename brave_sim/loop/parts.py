@@ -230,16 +230,36 @@ def grasp_plan_for(backend, scenario: Scenario, seed: int) -> tuple[dict, object
 
 class GoalScene:
     """What the goal-selection design knows of the twin's scene: a grasp plan per candidate (in
-    yaw order), the stage targets of a plan, the arm's start pose; and, for the user model and
-    the summary only, which candidate is the goal."""
+    yaw order, built on the bearing the autonomy perceives), the stage targets of a plan, the
+    arm's start pose and joint limits; and, for the user model and the summary only, which
+    candidate is the goal, each one's true bearing and the vision error (perceived - true)."""
 
-    def __init__(self, plans: list[dict], plan_targets, start: np.ndarray, target: int):
+    def __init__(self, plans: list[dict], plan_targets, start: np.ndarray, target: int,
+                 bearings=None, vision_errors=None, limits: JointLimits | None = None):
         self.plans, self.plan_targets, self.start, self.target = plans, plan_targets, start, int(target)
+        self.bearings = [float(p["base"]) for p in plans] if bearings is None else [float(b) for b in bearings]
+        self.vision_errors = [0.0] * len(plans) if vision_errors is None else [float(e) for e in vision_errors]
+        self.limits = limits if limits is not None else JointLimits.default()
 
 
-def goal_scene_for(backend, scenario: Scenario) -> GoalScene | None:
+def vision_rng(seed: int) -> np.random.Generator:
+    """The vision error's own stream: the fifth child of the episode's seed sequence (the
+    episode draws the first four, brave_sim.loop.episode), so no other draw changes."""
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(5)[4])
+
+
+def _perceived(position, error: float) -> np.ndarray:
+    """`position` turned by `error` (rad) about the arm's base axis: where the autonomy sees it."""
+    x, y, z = (float(v) for v in position)
+    radius, yaw = float(np.hypot(x, y)), float(np.arctan2(y, x)) + error
+    return np.array([radius * np.cos(yaw), radius * np.sin(yaw), z])
+
+
+def goal_scene_for(backend, scenario: Scenario, seed: int = 0) -> GoalScene | None:
     """The candidates of a goal-selection task as the twin sees them (the simulated arm's own
-    physics or a real arm's shadow twin); None for a one-object task."""
+    physics or a real arm's shadow twin); None for a one-object task. With
+    `control.vision_error_rad` > 0 each candidate's bearing as the autonomy perceives it is off
+    by a draw from N(0, vision_error_rad) (vision_rng(seed)), and its plan is built there."""
     if scenario.task.candidates < 2:
         return None
     twin = backend if isinstance(backend, CandidateVision) else getattr(backend, "shadow", None)
@@ -247,9 +267,14 @@ def goal_scene_for(backend, scenario: Scenario) -> GoalScene | None:
         raise BraveError("task.candidates > 1 needs a twin that sees the candidates (the simulated "
                          "back-end, or the serial one with its shadow twin).")
     kin = _need("brave_sim.sim.kinematics", "the twin's grasp planner")
-    plans = [kin.grasp_plan(twin.physics, position) for position in twin.candidate_positions()]
+    positions = twin.candidate_positions()
+    bearings = [float(np.arctan2(p[1], p[0])) for p in positions]
+    sigma = float(getattr(scenario.control, "vision_error_rad", 0.0))
+    errors = vision_rng(seed).normal(0.0, sigma, len(positions)) if sigma > 0 else np.zeros(len(positions))
+    plans = [kin.grasp_plan(twin.physics, position if e == 0 else _perceived(position, e))
+             for position, e in zip(positions, errors)]
     return GoalScene(plans, kin.plan_targets, np.asarray(backend.read().positions, float).copy(),
-                     twin.task.target_index)
+                     twin.task.target_index, bearings, errors, joint_limits_for(backend))
 
 
 def make_user(scenario: Scenario, plan: dict, voice, rng: np.random.Generator, design=None,
@@ -263,9 +288,13 @@ def make_user(scenario: Scenario, plan: dict, voice, rng: np.random.Generator, d
     if sc.control.design == "goal_select":
         from brave_sim.sim.choosing_user import ChoosingUser
 
-        settings = UserSettings(**sc.user.model_dump(), word_s=sc.voice.word_s)
+        settings = UserSettings(**sc.user.model_dump(), word_s=sc.voice.word_s,
+                                # fine adjustment: what a user learns in calibration
+                                drive_speed_rad_s=sc.control.ka * sc.control.decision_rate_hz)
+        adjusts = sc.control.fine_adjust and sc.control.ka > 0
         return ChoosingUser(scene.target, design, voice if voice is not None else Mute(), settings,
-                            imagines=sc.control.ka > 0)
+                            imagines=sc.control.ka > 0,
+                            bearing=scene.bearings[scene.target] if adjusts else None)
     return SimulatedUser(plan, voice if voice is not None else Mute(),
                          UserSettings(**sc.user.model_dump(),
                                       drive_speed_rad_s=sc.control.ka * sc.control.decision_rate_hz,

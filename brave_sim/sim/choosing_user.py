@@ -8,6 +8,17 @@ and it says "no" whenever it sees the arm reaching for another one. With K_a = 0
 it cannot choose by imagery, so it says the confirm word to ask the twin for its default. It sees
 the screen `reaction_delay_s` late, says one word at a time (each takes the voice channel's
 time) and repeats a word no one answered after `patience_s`. "go" resumes a stop it did not ask for.
+
+With fine adjustment (`bearing`: its cup's true bearing, given when control.fine_adjust is on),
+it aims before it confirms: once its own cup is proposed it waits until it has seen the base come
+to rest (|base speed| < STILL_RAD_S for `dwell_s`); then, while the hand's bearing (the base
+angle it sees) is off the cup's by more than `tolerance_rad`, it imagines the side that turns
+the base toward the cup (left toward the larger yaw, YAW_OF_SIDE, as the design reads it) for
+as long as the error takes at the speed it learnt in calibration (`drive_speed_rad_s`, K_a x
+the decision rate), then idles, waits `decoder_lag_s` + `reaction_delay_s` for the result and
+looks again once the base is at rest; it holds the confirm word until the hand is aligned, then
+confirms. While the autonomy reaches it keeps adjusting the same way. It sees the bearing
+exactly (no perception noise).
 """
 from __future__ import annotations
 
@@ -15,9 +26,11 @@ from collections import deque
 
 import numpy as np
 
-from brave_sim.control.goal_selection import split
+from brave_sim.control.goal_selection import YAW_OF_SIDE, split
 
 NAME = "simulated choosing user (model)"
+#: the base counts as at rest (the autonomy's turn done) below this speed (rad/s)
+STILL_RAD_S = 0.05
 
 
 class ChoosingUser:
@@ -25,8 +38,15 @@ class ChoosingUser:
 
     name = NAME
 
-    def __init__(self, target: int, design, voice, settings, imagines: bool = True):
+    def __init__(self, target: int, design, voice, settings, imagines: bool = True,
+                 bearing: float | None = None):
         self.target, self.design, self.voice, self.s = int(target), design, voice, settings
+        self.bearing = None if bearing is None else float(bearing)
+        self._arm: tuple[float, float] | None = None  # the base angle and speed seen
+        self._settled = False  # the base seen at rest (dwell_s) since its cup was proposed
+        self._still_since: float | None = None
+        self._pulse: tuple[str, float] | None = None  # the side imagined, and until when
+        self._look_from = 0.0  # after a pulse: when its result can be seen
         self.imagines = bool(imagines)
         self.intent = "idle"
         self.done = False
@@ -43,14 +63,18 @@ class ChoosingUser:
 
     def observe(self, obs) -> None:
         """What the screen shows now (the design's display), seen reaction_delay_s later."""
-        self._seen.append((obs.t, dict(self.design.display)))
+        positions, velocities = getattr(obs, "positions", None), getattr(obs, "velocities", None)
+        arm = None
+        if self.bearing is not None and positions is not None:
+            arm = (float(positions[0]), abs(float(velocities[0])) if velocities is not None else 0.0)
+        self._seen.append((obs.t, dict(self.design.display), arm))
 
     def _perceive(self, t: float) -> dict | None:
         late = t - self.s.reaction_delay_s + 1e-9
         while len(self._seen) > 1 and self._seen[1][0] <= late:
             self._seen.popleft()
         if self._seen and self._seen[0][0] <= late:
-            self._view = self._seen[0][1]
+            self._view, self._arm = self._seen[0][1], self._seen[0][2]
         return self._view
 
     def _say(self, word: str, t: float) -> None:
@@ -81,8 +105,41 @@ class ChoosingUser:
                 self._say(self.s.confirm_word, t)
         elif chosen != self.target:
             self._say("no", t)
+        elif self.bearing is not None and phase in ("proposed", "reach"):
+            if self._aim(t) and phase == "proposed":
+                self._say(self.s.confirm_word, t)
         elif phase == "proposed":
             self._say(self.s.confirm_word, t)
         elif phase == "lift":
             self.done = True
+        if phase not in ("proposed", "reach") or chosen != self.target:
+            self._settled, self._still_since, self._pulse = False, None, None
         return self.intent
+
+    def _aim(self, t: float) -> bool:
+        """Fine adjustment: imagine the side toward the cup while the hand is off it; True once
+        the hand is seen aligned (after the base came to rest)."""
+        if self._pulse is not None:
+            side, until = self._pulse
+            if t < until - 1e-9:
+                self.intent = side
+                return False
+            self._pulse, self._settled, self._still_since = None, False, None
+            self._look_from = t + self.s.decoder_lag_s + self.s.reaction_delay_s
+        if self._arm is None or t < self._look_from - 1e-9:
+            return False
+        base, speed = self._arm
+        if speed >= STILL_RAD_S:
+            self._still_since = None
+        elif self._still_since is None:
+            self._still_since = t
+        self._settled = self._settled or (self._still_since is not None
+                                          and t - self._still_since >= self.s.dwell_s - 1e-9)
+        if not self._settled:
+            return False
+        error = self.bearing - base
+        if abs(error) <= self.s.tolerance_rad:
+            return True
+        self.intent = next(side for side, sign in YAW_OF_SIDE.items() if sign * error > 0)
+        self._pulse = (self.intent, t + abs(error) / max(self.s.drive_speed_rad_s, 1e-9))
+        return False

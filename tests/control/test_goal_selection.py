@@ -180,3 +180,94 @@ def test_make_design_needs_candidates_and_a_threshold():
     assert d.threshold == 3.0 and d.use_decoder
     alone = make_design(control.model_copy(update={"ka": 0.0}), object(), scene=_Scene())
     assert not alone.use_decoder
+
+
+# ------------------------------------------------------------ fine adjustment (the paper's law)
+from brave_sim.control import JointLimits  # noqa: E402
+from brave_sim.control.goal_selection import FINE_PHASES, YAW_OF_SIDE  # noqa: E402
+
+
+def label(side, t):
+    probs = {"left": 0.1, "right": 0.1, "idle": 0.1}
+    probs[side] = 0.8
+    return Decision(t, side, {"left": -1, "right": 1, "idle": 0}[side], 0.8, probs)
+
+
+def proposed(ka=0.01, fine=True, limits=None):
+    d = design(fine_adjust=fine, ka=ka, kh=0.12, limits=limits or JointLimits.default())
+    for i in range(3):  # left evidence: candidate 1 (base 0.8) is proposed
+        d.shape(dec(0.6, 0.2, 0.1 * i), 0.1 * i)
+    assert (d.phase, d.chosen) == ("proposed", 1)
+    return d
+
+
+def test_left_turns_the_base_toward_the_larger_yaw_as_the_selection_reads_it():
+    assert YAW_OF_SIDE == {"left": 1, "right": -1} and FINE_PHASES == ("proposed", "reach")
+    assert split((0, 1)) == ((1,), (0,))  # the left half holds the larger yaw
+
+
+def test_fine_adjustment_steps_the_base_by_ka_while_proposed_and_reaching_and_keeps_it_after():
+    d = proposed(ka=0.01)
+    out = d.shape(label("left", 1.0), 1.0)
+    assert out.action == 0  # the HITL controller still gets nothing
+    assert d.targets[0] == pytest.approx(0.81) and d.offset == pytest.approx(0.01)
+    d.shape(label("right", 1.1), 1.1)
+    d.shape(label("right", 1.2), 1.2)
+    d.shape(label("idle", 1.3), 1.3)
+    assert d.offset == pytest.approx(-0.01) and d.targets[0] == pytest.approx(0.79)
+    d.hear(say("go"), 1.4)
+    assert d.phase == "reach" and d.targets[0] == pytest.approx(0.79)  # the reach uses the adjusted bearing
+    assert d.targets[1] == pytest.approx(-0.5)
+    d.shape(label("right", 1.5), 1.5)
+    assert d.offset == pytest.approx(-0.02)
+    d._stage(1.6, "close")  # the grip closes: no more adjusting, the bearing kept
+    d.shape(label("left", 1.7), 1.7)
+    assert d.phase == "close" and d.targets[0] == pytest.approx(0.78) and d.offset == pytest.approx(-0.02)
+    assert d.summary()["fine_adjust"] == {"offset_rad": -0.02, "steps": {"left": 1, "right": 3}, "ka": 0.01}
+    assert d.travel.decoder_rad > 0
+
+
+def test_fine_adjustment_is_clipped_to_the_base_range_and_restarts_with_each_proposal():
+    limits = JointLimits.default().with_ranges(np.r_[-0.82, JointLimits.default().lower[1:]],
+                                               np.r_[0.82, JointLimits.default().upper[1:]])
+    d = proposed(ka=0.05, limits=limits)
+    d.shape(label("left", 1.0), 1.0)
+    assert d.targets[0] == pytest.approx(0.82) and d.offset == pytest.approx(0.02)
+    d.hear(say("no"), 1.1)
+    assert d.phase == "selecting"
+    d.shape(label("left", 1.2), 1.2)  # selecting: no adjustment
+    assert d.targets[0] == pytest.approx(0.82)
+    for i in range(3):
+        d.shape(dec(0.6, 0.2, 2.0 + 0.1 * i), 2.0 + 0.1 * i)
+    assert d.phase == "proposed" and d.offset == 0.0 and d.targets[0] == pytest.approx(0.8)
+
+
+def test_without_fine_adjustment_the_decisions_move_nothing_once_proposed():
+    d = proposed(fine=False)
+    d.shape(label("left", 1.0), 1.0)
+    assert d.targets[0] == pytest.approx(0.8) and "fine_adjust" not in d.summary()
+
+
+def test_fine_adjustment_waits_dead_s_after_the_proposal():
+    plans = [plan(-0.8), plan(0.8)]
+    d = GoalSelect(plans, targets, np.zeros(7), 3.0, clip=2.0, dead_s=0.5, fine_adjust=True, ka=0.01,
+                   kh=0.1, limits=JointLimits.default())
+    for i in range(3):
+        d.shape(dec(0.6, 0.2, 0.5 + 0.1 * i), 0.5 + 0.1 * i)
+    assert d.phase == "proposed"  # at 0.7 s
+    d.shape(label("left", 0.9), 0.9)
+    assert d.offset == 0.0
+    d.shape(label("left", 1.2), 1.2)
+    assert d.offset == pytest.approx(0.01)
+
+
+def test_make_design_passes_fine_adjust_and_the_scene_limits():
+    scene = type("Scene", (), {"plans": [plan(-0.5), plan(0.5)], "plan_targets": staticmethod(targets),
+                               "start": np.zeros(7), "limits": JointLimits.default(),
+                               "vision_errors": [0.01, -0.02]})()
+    control = GoalSelectControl(design="goal_select", ka=0.02, selection_threshold=3.0, fine_adjust=True,
+                                vision_error_rad=0.05)
+    d = make_design(control, None, scene=scene)
+    assert d.fine_adjust and d.ka == 0.02 and d.summary()["vision_error_rad"] == [0.01, -0.02]
+    plain = make_design(GoalSelectControl(design="goal_select", ka=0.02, selection_threshold=3.0), None, scene=scene)
+    assert not plain.fine_adjust and "vision_error_rad" not in plain.summary()

@@ -70,3 +70,41 @@ def test_lifting_another_candidate_fails_the_task():
     backend.task.update_status(physics)
     status = backend.task_status()
     assert status["failed"] and status["reason"] == "lifted the wrong object"
+
+
+# ------------------------------------------------------------ vision error and fine adjustment
+def seen_wrong(sigma=0.1, fine=False, timeout=20.0):
+    s = scenario(2, timeout=timeout)
+    return s.with_overrides(control__vision_error_rad=sigma, control__fine_adjust=fine)
+
+
+def test_the_vision_error_moves_the_plans_only_and_draws_from_its_own_stream():
+    from brave_sim.loop.parts import goal_scene_for
+    from brave_sim.sim.kinematics import grasp_plan
+
+    backend = MujocoBackend(seed=4, candidates=2)
+    exact = goal_scene_for(backend, scenario(2), 4)
+    truth = [grasp_plan(backend.physics, p) for p in backend.candidate_positions()]
+    assert exact.plans == truth and exact.vision_errors == [0.0, 0.0]
+    off = goal_scene_for(backend, seen_wrong(0.1), 4)
+    assert off.bearings == exact.bearings and all(e != 0 for e in off.vision_errors)
+    for plan, bearing, error in zip(off.plans, off.bearings, off.vision_errors):
+        assert plan["base"] == pytest.approx(bearing + error, abs=1e-9)
+    assert goal_scene_for(backend, seen_wrong(0.1), 4).vision_errors == off.vision_errors  # seeded
+    # the decoder, voice and user draw as before: the same choices at the same times
+    assert (run_episode(seen_wrong(0.1, timeout=2.0), seed=4)["control_design"]["choices"]
+            == run_episode(scenario(2, timeout=2.0), seed=4)["control_design"]["choices"])
+
+
+def test_a_plan_off_the_cup_by_the_vision_error_misses_and_fine_adjustment_brings_the_hand_to_it():
+    missed = run_episode(seen_wrong(0.1), seed=4)
+    goal = missed["goal_selection"]["goal"]
+    error = missed["control_design"]["vision_error_rad"][goal]
+    assert abs(error) > 0.06  # beyond the cup's ±0.04 rad (docs/twin.md)
+    assert not missed["success"] and missed["goal_selection"]["grasp_chosen_by"] is None
+    assert missed["goal_selection"]["first_proposal_right"]  # the brain chose right: the autonomy missed
+    adjusted = run_episode(seen_wrong(0.1, fine=True), seed=4)
+    assert adjusted["success"], adjusted["reason"]
+    fine = adjusted["control_design"]["fine_adjust"]
+    assert np.sign(fine["offset_rad"]) == -np.sign(error)  # toward the true cup
+    assert abs(fine["offset_rad"] + error) < 0.04

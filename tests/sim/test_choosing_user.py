@@ -75,3 +75,52 @@ def test_a_vocabulary_without_directions_drops_a_word_heard_as_one():
     assert [c.word for c in stage.poll(1.0)] == ["go"]
     assert stage.outside_heard == 1 and events.count("voice_outside_vocabulary") == 1
     assert [c.word for c in VoiceStage(channel, events).poll(1.0)] == ["left", "go"]
+
+
+# ------------------------------------------------------------ fine adjustment (a model)
+def aiming(bearing, **settings):
+    screen = Screen(phase="proposed", chosen=1)
+    return ChoosingUser(1, screen, Voice(), UserSettings(reaction_delay_s=0.3, dwell_s=0.2, decoder_lag_s=0.2,
+                                                         drive_speed_rad_s=0.15, tolerance_rad=0.03,
+                                                         **settings), True, bearing=bearing), screen
+
+
+def see(u, t, base, speed=0.0):
+    u.observe(SimpleNamespace(t=t, positions=np.array([base] + [0.0] * 6),
+                              velocities=np.array([speed] + [0.0] * 6)))
+    return u.act(t)
+
+
+def test_it_waits_for_the_base_to_rest_then_imagines_the_side_toward_its_cup_for_the_error_then_looks_again():
+    u, _ = aiming(bearing=0.50)  # the hand will stand at 0.44: its cup is at the larger yaw, i.e. left
+    assert see(u, 0.0, 0.2, speed=1.0) == "idle"
+    assert see(u, 0.3, 0.44, speed=1.0) == "idle"
+    assert see(u, 0.6, 0.44) == "idle"  # sees 0.3: still turning
+    assert see(u, 0.9, 0.44) == "idle"  # sees 0.6: at rest, for dwell_s from now
+    assert see(u, 1.1, 0.44) == "left"  # 0.06 rad off, to the left ...
+    assert see(u, 1.4, 0.44) == "left"  # ... held 0.06 / 0.15 = 0.4 s
+    assert see(u, 1.5, 0.46, speed=0.15) == "idle"  # the pulse is over: wait for its result
+    assert see(u, 1.8, 0.49) == "idle" and u.voice.said == []  # off the cup: no confirm yet
+    for t in (2.0, 2.1, 2.2, 2.3):  # sees 1.5 (moving) at 2.0, then at rest from 2.1 on
+        assert see(u, t, 0.49) == "idle"
+    assert u.voice.said == [("go", 2.3)]  # seen aligned (within tolerance) at rest: confirmed
+
+
+def test_a_hand_beyond_its_cup_is_brought_back_by_the_right_side_and_reaching_keeps_adjusting():
+    u, screen = aiming(bearing=0.30)
+    for t in (0.0, 0.1, 0.2, 0.3, 0.4, 0.5):
+        intent = see(u, t, 0.40)
+    assert intent == "right" and u.voice.said == []
+    screen.display["phase"] = "reach"
+    v, screen = aiming(bearing=-0.30)
+    screen.display["phase"] = "reach"
+    for t in (0.0, 0.1, 0.2, 0.3, 0.4, 0.5):
+        intent = see(v, t, -0.20)
+    assert intent == "right"  # the cup at the smaller yaw: right
+
+
+def test_without_a_bearing_it_confirms_at_once_as_before():
+    screen = Screen(phase="proposed", chosen=1)
+    u = ChoosingUser(1, screen, Voice(), UserSettings(reaction_delay_s=0.3), True)
+    see(u, 0.0, 0.0)
+    assert see(u, 0.4, 0.0) == "idle" and u.voice.said == [("go", 0.4)]

@@ -121,10 +121,10 @@ def episode_summary(scenario, *, seed: int, backend_kind: str, backend, decoder_
         "error": error,
     }
     design = getattr(control, "design", None)
-    if design is not None and design.name != "discrete":  # discrete: the summary as before
+    if design is not None and design.shapes_decisions:  # discrete: the summary as before
         summary["control_design"] = dict(design=design.name, **design.summary())
     goal = getattr(task, "goal", None)
-    if goal is not None and design is not None and design.name == "goal_select":
+    if goal is not None and design is not None and not design.moves_on_decisions:  # goal selection
         from brave_sim.metrics.selection import selection_summary
 
         share = design.travel.decoder_share  # the autonomy moved the arm: who chose where to

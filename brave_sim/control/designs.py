@@ -39,6 +39,10 @@ class Discrete:
     """Today's design: the decoder's own 3-class decision is the action."""
 
     name = "discrete"
+    #: the decision reaches the arm as the decoder gave it (no shaping; the summary as before)
+    shapes_decisions = False
+    #: the decision's action moves the arm (goal selection's does not: its proposals do)
+    moves_on_decisions = True
 
     def shape(self, decision: Decision, t: float) -> Decision:
         return decision
@@ -77,6 +81,8 @@ class VoiceGated:
     """Imagery drives the active joint, left vs right only, between a gate word and its end."""
 
     name = "voice_gated"
+    shapes_decisions = True
+    moves_on_decisions = True
 
     def __init__(self, margin: float, timeout_s: float = 0.0, at_start: bool = True, events=None,
                  leak: float = 0.0):
@@ -137,6 +143,8 @@ class Velocity:
     """A continuous â from the decoder's probabilities, with a dead band and optional leak."""
 
     name = "velocity"
+    shapes_decisions = True
+    moves_on_decisions = True
 
     def __init__(self, gain: float, dead_band: float, leak: float = 0.0):
         if not gain > 0 or not 0 <= dead_band < 1:

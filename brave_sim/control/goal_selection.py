@@ -79,6 +79,9 @@ class GoalSelect:
     order; `plan_targets(plan, stage)` the stage's joint targets; `start` the arm's pose."""
 
     name = "goal_select"
+    shapes_decisions = True
+    #: a decision moves nothing (its â is 0): the accumulated evidence chooses, the autonomy moves
+    moves_on_decisions = False
 
     def __init__(self, plans: list[dict], plan_targets, start: np.ndarray, threshold: float, *,
                  clip: float = 2.0, dead_s: float = 0.5, use_decoder: bool = True, events=None,

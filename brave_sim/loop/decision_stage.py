@@ -32,8 +32,8 @@ class DecisionStage:
         #: the control design (brave_sim.control.designs) that turns the decoder's decision
         #: into the action the arm is told; None: the decision as the decoder gave it
         self.design = design
-        self._shaped = design is not None and design.name != "discrete"
-        self._scores_raw = design is not None and design.name == "goal_select"
+        self._shaped = design is not None and design.shapes_decisions
+        self._scores_raw = design is not None and not design.moves_on_decisions
         self.simulated, self.threshold = simulated, threshold
         self.adapting = adapting and isinstance(decoder, Adaptable)
         self.history: AdaptationHistory | None = None

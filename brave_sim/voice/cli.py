@@ -47,6 +47,9 @@ def register(subparsers) -> None:
     q.add_argument("--backend", default=DEFAULT_BACKEND, choices=names())
     q.add_argument("--model-dir", type=Path, default=None)
     q.add_argument("--profile", type=Path, default=None, help="a voice profile (brave voice-enroll) to load")
+    q.add_argument("--early-fire-frames", type=int, default=None,
+                   help="--mic/--wav: recognise after this many 32 ms frames of silence, before the "
+                        "endpoint (0: at the endpoint only; default: the endpointer's)")
     q.set_defaults(func=listen)
 
 
@@ -97,12 +100,14 @@ def listen(args) -> int:
         return _list_devices()
     if args.mic and not args.seconds > 0:
         raise BraveError("--seconds must be more than 0.")
+    if args.early_fire_frames is not None and args.early_fire_frames < 0:
+        raise BraveError("--early-fire-frames must be 0 or more.")
     recognizer = CommandRecognizer(args.backend, model_dir=args.model_dir, profile=args.profile)
     if args.script:
         return _listen_script(recognizer, parse_script(args.script), args)
     if args.wav:
-        return _listen_wavs(recognizer, args.wav)
-    return _listen_mic(recognizer, args.seconds, args.device)
+        return _listen_wavs(recognizer, args.wav, args.early_fire_frames)
+    return _listen_mic(recognizer, args.seconds, args.device, args.early_fire_frames)
 
 
 def _listen_script(recognizer, script, args) -> int:
@@ -124,14 +129,18 @@ def _listen_script(recognizer, script, args) -> int:
     return 0
 
 
-def _listen_wavs(recognizer, paths) -> int:
+def _listen_wavs(recognizer, paths, early_fire_frames=None) -> int:
+    from dataclasses import replace
+
+    from brave_sim.clock import SimClock
     from brave_sim.voice._audio import SAMPLE_RATE, read_wav
-    from brave_sim.voice.listener import Endpointer
+    from brave_sim.voice.listener import Endpointer, VoiceListener
 
     for path in paths:
         audio = read_wav(path)
         print(f"{path}: {len(audio) / SAMPLE_RATE:.2f} s")
-        endpointer = Endpointer(recognizer.vad)
+        endpointer = Endpointer(recognizer.vad, early_fire_frames=early_fire_frames)
+        listener = VoiceListener(recognizer, SimClock())  # decided here, in this thread (hear)
         block = SAMPLE_RATE // 10
         utterances = []
         for i in range(0, len(audio), block):
@@ -142,11 +151,12 @@ def _listen_wavs(recognizer, paths) -> int:
             from brave_sim.voice.listener import Utterance
             utterances = [Utterance(audio, len(audio) / SAMPLE_RATE)]
         for utt in utterances:
-            command = recognizer.recognize(utt.samples, t=utt.t_end)
-            if command is None:
+            told = len(listener.log)
+            command = listener.hear(utt)
+            if command is not None:
+                _print(replace(command, t=utt.t_end))   # stamped at the cut it was heard in
+            elif len(listener.log) > told:
                 print(f"  t={utt.t_end:7.3f} s  (rejected)")
-            else:
-                _print(command)
     return 0
 
 
@@ -160,7 +170,7 @@ def _list_devices() -> int:
     return 0
 
 
-def _listen_mic(recognizer, seconds: float, device) -> int:
+def _listen_mic(recognizer, seconds: float, device, early_fire_frames=None) -> int:
     """Listen to a live device: commands as they come, its level on a meter, faults told."""
     import sys
 
@@ -172,7 +182,8 @@ def _listen_mic(recognizer, seconds: float, device) -> int:
     clock = WallClock()
     listener = VoiceListener(recognizer, clock).start()
     try:
-        live = LiveInput(listener.submit, clock, device, Endpointer(recognizer.vad)).start()
+        live = LiveInput(listener.submit, clock, device,
+                         Endpointer(recognizer.vad, early_fire_frames=early_fire_frames)).start()
     except BaseException:
         listener.stop()
         raise

@@ -2,7 +2,17 @@
 
 Audio arrives as whole utterances (`submit`), from an `Endpointer` that cuts a live stream
 (microphone, long WAV) at the VAD's speech offsets, or from a scripted simulated user. Each
-command carries `latency_s`, the time from the end of speech to the command, which is logged.
+command carries `latency_s`, the time from the end of the utterance handed over (the endpoint,
+or an early cut) to the command, which is logged.
+
+Early firing (`Endpointer(early_fire_frames=k)`, k > 0): after k frames under the VAD threshold
+within an utterance, the speech so far goes to the listener as a partial utterance. If the
+recogniser accepts a word there, the command is emitted at once and the utterance is marked
+fired: no more partials of it are recognised, and at its endpoint it is recognised again only if
+speech resumed after the fired cut; that second word is emitted only if it means another command
+than the fired one and the fired one was not `stop`. A rejected partial changes nothing: the
+endpoint recognises the whole utterance as without early firing. k = 0: no partials (the
+endpointed utterance only).
 """
 from __future__ import annotations
 
@@ -22,12 +32,18 @@ from brave_sim.voice.vad import CONTEXT, FRAME, SileroVAD
 
 log = logging.getLogger("brave_sim.voice")
 
+#: the Endpointer's default `early_fire_frames` (32 ms VAD frames; 0: endpointed utterances only)
+EARLY_FIRE_FRAMES = 0
+
 
 @dataclass(frozen=True)
 class Utterance:
     samples: np.ndarray   # int16, 16 kHz
     t_end: float          # clock time at which the speech ended
     label: str = ""       # what the simulated user meant to say, if known (for logs)
+    key: int | None = None    # the endpointer's number for the utterance (its partials share it)
+    partial: bool = False     # an early cut of an utterance still open (Endpointer.early_fire_frames)
+    speech_frames: int = 0    # VAD frames from the start of `samples` to its last speech frame
 
 
 class VoiceListener:
@@ -46,6 +62,7 @@ class VoiceListener:
         self._thread: threading.Thread | None = None
         self.dropped = 0
         self.log: list[tuple[str, str | None, float, float]] = []
+        self._fired: dict[int, tuple[Command, int]] = {}   # key -> (fired command, its speech_frames)
 
     def start(self) -> "VoiceListener":
         if self._thread is None:
@@ -89,17 +106,46 @@ class VoiceListener:
                 return
             if self.clock.realtime:
                 self.clock.sleep_until(item.t_end)  # a scripted utterance ends in the future
-            command = self.recognizer.recognize(item.samples)
-            # wall time: end of speech to now; simulated time (never advanced from this thread):
-            # the recogniser's measured compute time
-            latency = (max(0.0, self.clock.now() - item.t_end) if self.clock.realtime
-                       else self.recognizer.last_timing["total_s"])
-            self.log.append((item.label, command.word if command else None, item.t_end, latency))
-            log.info("voice: %r -> %s, %.0f ms after end of speech", item.label or "speech",
-                     command.word if command else "rejected", latency * 1000)
-            if command is not None:
-                with self._lock:
-                    self._outbox.append(replace(command, t=item.t_end + latency, latency_s=latency))
+            self.hear(item)
+
+    def hear(self, item: Utterance) -> Command | None:
+        """Decide one utterance now, in the calling thread (the listener's thread calls it for each
+        submitted one): the command emitted, or None. Partials follow the module's early-firing
+        rule; `log` gets an entry for each emitted command and each rejected whole utterance."""
+        fired = self._fired.get(item.key) if item.key is not None else None
+        if fired is not None and (item.partial or item.speech_frames <= fired[1]):
+            if not item.partial:
+                del self._fired[item.key]   # endpoint of a fired utterance, nothing said after the cut
+            return None
+        command = self.recognizer.recognize(item.samples)
+        # wall time: end of the utterance to now; simulated time (never advanced from this thread):
+        # the recogniser's measured compute time
+        latency = (max(0.0, self.clock.now() - item.t_end) if self.clock.realtime
+                   else self.recognizer.last_timing["total_s"])
+        if item.partial and command is None:
+            return None                     # not heard yet: the endpoint decides
+        if fired is not None:               # the endpoint of a fired utterance whose speech resumed
+            del self._fired[item.key]
+            first = fired[0]
+            if command is None or first.kind == "stop" or \
+                    (command.kind, command.value) == (first.kind, first.value):
+                log.info("voice: %r after an early %s -> %s, not emitted", item.label or "speech", first.word,
+                         command.word if command else "rejected")
+                return None
+        if item.partial and command is not None:
+            for key in [k for k in self._fired if k < item.key]:  # utterances cut short by a reset
+                del self._fired[key]
+            self._fired[item.key] = (command, item.speech_frames)
+        self.log.append((item.label, command.word if command else None, item.t_end, latency))
+        log.info("voice: %r -> %s, %.0f ms after %s", item.label or "speech",
+                 command.word if command else "rejected", latency * 1000,
+                 "an early cut" if item.partial else "end of speech")
+        if command is None:
+            return None
+        command = replace(command, t=item.t_end + latency, latency_s=latency)
+        with self._lock:
+            self._outbox.append(command)
+        return command
 
 
 class Endpointer:
@@ -107,15 +153,23 @@ class Endpointer:
 
     Feed any block size to `feed(samples, t_block_end)`; it returns the utterances that ended in
     that block. Speech starts at a frame over `threshold` and ends after `hangover_s` below it.
+    `early_fire_frames` = k > 0 (under the hangover's frames): each time an open utterance has
+    been k frames below the threshold, the speech so far is also returned, as a partial
+    utterance (`partial=True`, same `key`; the listener's early-firing rule is in the module doc).
     """
 
     def __init__(self, vad: SileroVAD | None = None, threshold: float = 0.5, hangover_s: float = 0.3,
-                 max_utterance_s: float = 3.0, pre_roll_s: float = 0.15):
+                 max_utterance_s: float = 3.0, pre_roll_s: float = 0.15,
+                 early_fire_frames: int | None = None):
         self.vad = vad or SileroVAD()
         self.threshold = threshold
         self.hangover = int(hangover_s * SAMPLE_RATE / FRAME)
         self.max_frames = int(max_utterance_s * SAMPLE_RATE / FRAME)
         self.pre_roll = int(pre_roll_s * SAMPLE_RATE / FRAME)
+        self.early = EARLY_FIRE_FRAMES if early_fire_frames is None else int(early_fire_frames)
+        if self.early < 0:
+            raise ValueError("early_fire_frames must be >= 0")
+        self._count = 0
         self.reset()
 
     def reset(self) -> None:
@@ -126,6 +180,7 @@ class Endpointer:
         self._history: deque[np.ndarray] = deque(maxlen=self.pre_roll)
         self._speech: list[np.ndarray] = []
         self._silent = 0
+        self._last_speech = 0
 
     def _prob(self, frame: np.ndarray) -> float:
         x = np.concatenate([self._context, frame.astype(np.float32) / 32768.0])[None]
@@ -143,14 +198,21 @@ class Endpointer:
             if self._speech:
                 self._speech.append(frame)
                 self._silent = 0 if speech else self._silent + 1
-                if self._silent >= self.hangover or len(self._speech) >= self.max_frames:
+                if speech:
+                    self._last_speech = len(self._speech)
+                ended = self._silent >= self.hangover or len(self._speech) >= self.max_frames
+                if ended or (self._silent == self.early and 0 < self.early < self.hangover):
                     frames_left = n_frames - i - 1 + (len(self._buffer) - n_frames * FRAME) / FRAME
                     t_end = t_block_end - frames_left * FRAME / SAMPLE_RATE
-                    done.append(Utterance(np.concatenate(self._speech), t_end))
+                    done.append(Utterance(np.concatenate(self._speech), t_end, key=self._count,
+                                          partial=not ended, speech_frames=self._last_speech))
+                if ended:
                     self._speech, self._silent = [], 0
             elif speech:
                 self._speech = list(self._history) + [frame]
                 self._history.clear()
+                self._count += 1
+                self._last_speech = len(self._speech)
             else:
                 self._history.append(frame)
         self._buffer = self._buffer[n_frames * FRAME:]
@@ -160,6 +222,7 @@ class Endpointer:
         """End of stream: speech still open becomes a last utterance ending at t_end."""
         if not self._speech:
             return []
-        utt = Utterance(np.concatenate(self._speech + [self._buffer]), t_end)
+        utt = Utterance(np.concatenate(self._speech + [self._buffer]), t_end, key=self._count,
+                        speech_frames=self._last_speech)
         self._speech, self._silent, self._buffer = [], 0, np.zeros(0, np.int16)
         return [utt]

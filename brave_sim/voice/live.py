@@ -175,20 +175,21 @@ class LiveVoiceChannel:
     voice, which no one hears here: the person at the microphone speaks instead.
 
     `backend` names the recogniser's back-end and `profile` a voice profile folder when no
-    `recognizer` is given (scenario options, voice.profile)."""
+    `recognizer` is given (scenario options, voice.profile); `early_fire_frames` goes to the
+    Endpointer (None: its default)."""
 
     name = "speech (live input device)"
 
     def __init__(self, clock: Clock, device: str | int | None = None,
                  recognizer: CommandRecognizer | None = None, backend: str | None = None,
-                 profile=None, **input_options):
+                 profile=None, early_fire_frames: int | None = None, **input_options):
         if not clock.realtime:
             raise BraveError("a live input device needs wall time (the loop picks it for voice.input = 'mic').")
         self.recognizer = recognizer or CommandRecognizer(backend or DEFAULT_BACKEND, profile=profile)
         self.listener = VoiceListener(self.recognizer, clock).start()
         try:
-            self.input = LiveInput(self.listener.submit, clock, device, Endpointer(self.recognizer.vad),
-                                   **input_options).start()
+            endpointer = Endpointer(self.recognizer.vad, early_fire_frames=early_fire_frames)
+            self.input = LiveInput(self.listener.submit, clock, device, endpointer, **input_options).start()
         except BaseException:
             self.listener.stop()
             raise

@@ -1,6 +1,7 @@
 """End of speech -> command through a real sound server (not a test): the live microphone path.
 
     .venv/bin/python benchmarks/bench_voice_live.py [--clips 40] [--gap 1.2] [--backend NAME]
+                                                    [--early-fire-frames K] [--repeat]
 
 A private PulseAudio with a null sink (tests.helpers.soundserver) stands in for the room: each
 clip is written into the sink through one pacat pipe kept open, so the moment it is handed to
@@ -8,9 +9,10 @@ the server is known; LiveInput hears the sink's monitor through PortAudio and AL
 the Endpointer cuts the utterance, a VoiceListener recognises it. End of speech = the time the
 clip was handed over + the clip's speech offset (the last Silero VAD frame over 0.5 in the clip
 alone); command = the listener's time stamp when it emitted the command. So the figure holds
-the sound server's and PortAudio's buffers, the endpointer's hangover (0.3 s of silence before
-an utterance is closed) and recognition. Printed: p50/p95 of that, and of the listener's own
-part (endpointed end of utterance -> command). Clips: real Speech Commands words of the
+the sound server's and PortAudio's buffers, the wait for the cut (the endpointer's hangover,
+0.3 s of silence before an utterance is closed, or with early firing K > 0 frames, the default
+listener.EARLY_FIRE_FRAMES, K x 32 ms) and recognition. Printed: p50/p95 of that, and of the
+listener's own part (end of the utterance it was heard in, endpointed or early cut -> command). Clips: real Speech Commands words of the
 development (val) speakers of models/kws_split.json, never the test speakers; words right,
 wrong or missed are counted too (not an accuracy figure: too few clips, one speaker set).
 """
@@ -61,6 +63,9 @@ def main() -> int:
     p.add_argument("--clips", type=int, default=40)
     p.add_argument("--gap", type=float, default=1.2, help="silence after each clip, seconds")
     p.add_argument("--backend", default=None, help="recogniser back-end (default: the shipped default)")
+    p.add_argument("--early-fire-frames", type=int, default=None,
+                   help="Endpointer.early_fire_frames (0: endpointed only; default: listener.EARLY_FIRE_FRAMES)")
+    p.add_argument("--repeat", action="store_true", help="Endpointer(early_fire_repeat=True)")
     a = p.parse_args()
 
     from tests.helpers.soundserver import SoundServer
@@ -79,7 +84,9 @@ def main() -> int:
     offsets = [speech_end_s(recognizer.vad, x) for _, x in audio]
     clock = WallClock()
     listener = VoiceListener(recognizer, clock).start()
-    live = LiveInput(listener.submit, clock, "pulse", Endpointer(recognizer.vad)).start()
+    endpointer = Endpointer(recognizer.vad, early_fire_frames=a.early_fire_frames,
+                            early_fire_repeat=True if a.repeat else None)
+    live = LiveInput(listener.submit, clock, "pulse", endpointer).start()
     player = server.player()
     try:
         while live.level is None:  # audio flowing from the monitor source
@@ -99,13 +106,14 @@ def main() -> int:
         listener.stop()
         server.stop()
 
-    end_to_end, own, right, wrong, missed = [], [], 0, 0, 0
+    end_to_end, own, right, wrong, missed, extra = [], [], 0, 0, 0, 0
     for k, (word, t_write, t_speech_end) in enumerate(played):
         t_next = played[k + 1][1] if k + 1 < len(played) else float("inf")
         heard = [c for c in commands if t_write <= c.t < t_next]
         if not heard:
             missed += 1
             continue
+        extra += len(heard) - 1
         c = heard[0]
         if c.word != word:
             wrong += 1
@@ -114,12 +122,13 @@ def main() -> int:
         end_to_end.append(c.t - t_speech_end)
         own.append(c.latency_s)
     print(f"{len(played)} clips of {len(WORDS)} words (val speakers), back-end {recognizer.backend_name}, "
-          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
-    print(f"heard right {right}, wrong word {wrong}, missed {missed}; input faults {live.faults}, "
+          f"early_fire_frames {endpointer.early}{' repeat' if endpointer.repeat else ''}, load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    print(f"heard right {right}, wrong word {wrong}, missed {missed}, commands after a clip's first {extra}; "
+          f"input faults {live.faults}, "
           f"overflows {live.overflows}")
     if end_to_end:
         print(f"end of speech -> command, through the sound server: {percentiles(end_to_end)}")
-        print(f"  of it, end of utterance (endpointed) -> command:   {percentiles(own)}")
+        print(f"  of it, end of the cut utterance -> command:       {percentiles(own)}")
     return 0
 
 

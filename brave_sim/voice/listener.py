@@ -11,8 +11,9 @@ recogniser accepts a word there, the command is emitted at once and the utteranc
 fired: no more partials of it are recognised, and at its endpoint it is recognised again only if
 speech resumed after the fired cut; that second word is emitted only if it means another command
 than the fired one and the fired one was not `stop`. A rejected partial changes nothing: the
-endpoint recognises the whole utterance as without early firing. k = 0: no partials (the
-endpointed utterance only).
+endpoint recognises the whole utterance as without early firing (or, with `early_fire_repeat`, the
+same pause's next partial, every k frames). k = 0: no partials (the endpointed utterance only).
+In the listener's thread a partial is skipped when a newer piece of its utterance is waiting.
 """
 from __future__ import annotations
 
@@ -32,8 +33,11 @@ from brave_sim.voice.vad import CONTEXT, FRAME, SileroVAD
 
 log = logging.getLogger("brave_sim.voice")
 
-#: the Endpointer's default `early_fire_frames` (32 ms VAD frames; 0: endpointed utterances only)
-EARLY_FIRE_FRAMES = 0
+#: the Endpointer's default `early_fire_frames` (32 ms VAD frames; 0: endpointed utterances only),
+#: chosen by the rule in docs/voice.md (issue 24, item 6) on the development speakers
+EARLY_FIRE_FRAMES = 1
+#: the Endpointer's default `early_fire_repeat` (a pause's partial again every k silent frames)
+EARLY_FIRE_REPEAT = False
 
 
 @dataclass(frozen=True)
@@ -106,7 +110,13 @@ class VoiceListener:
                 return
             if self.clock.realtime:
                 self.clock.sleep_until(item.t_end)  # a scripted utterance ends in the future
+            if item.partial and self._newer_waiting(item.key):
+                continue                            # behind: the newer piece has more of the word
             self.hear(item)
+
+    def _newer_waiting(self, key: int | None) -> bool:
+        with self._inbox.mutex:
+            return any(u is not None and u.key == key for u in self._inbox.queue)
 
     def hear(self, item: Utterance) -> Command | None:
         """Decide one utterance now, in the calling thread (the listener's thread calls it for each
@@ -154,13 +164,14 @@ class Endpointer:
     Feed any block size to `feed(samples, t_block_end)`; it returns the utterances that ended in
     that block. Speech starts at a frame over `threshold` and ends after `hangover_s` below it.
     `early_fire_frames` = k > 0 (under the hangover's frames): each time an open utterance has
-    been k frames below the threshold, the speech so far is also returned, as a partial
-    utterance (`partial=True`, same `key`; the listener's early-firing rule is in the module doc).
+    been k frames below the threshold (with `early_fire_repeat`, k, 2k, ... frames), the speech so
+    far is also returned, as a partial utterance (`partial=True`, same `key`; the listener's
+    early-firing rule is in the module doc).
     """
 
     def __init__(self, vad: SileroVAD | None = None, threshold: float = 0.5, hangover_s: float = 0.3,
                  max_utterance_s: float = 3.0, pre_roll_s: float = 0.15,
-                 early_fire_frames: int | None = None):
+                 early_fire_frames: int | None = None, early_fire_repeat: bool | None = None):
         self.vad = vad or SileroVAD()
         self.threshold = threshold
         self.hangover = int(hangover_s * SAMPLE_RATE / FRAME)
@@ -169,6 +180,7 @@ class Endpointer:
         self.early = EARLY_FIRE_FRAMES if early_fire_frames is None else int(early_fire_frames)
         if self.early < 0:
             raise ValueError("early_fire_frames must be >= 0")
+        self.repeat = EARLY_FIRE_REPEAT if early_fire_repeat is None else bool(early_fire_repeat)
         self._count = 0
         self.reset()
 
@@ -201,7 +213,7 @@ class Endpointer:
                 if speech:
                     self._last_speech = len(self._speech)
                 ended = self._silent >= self.hangover or len(self._speech) >= self.max_frames
-                if ended or (self._silent == self.early and 0 < self.early < self.hangover):
+                if ended or self._early_cut():
                     frames_left = n_frames - i - 1 + (len(self._buffer) - n_frames * FRAME) / FRAME
                     t_end = t_block_end - frames_left * FRAME / SAMPLE_RATE
                     done.append(Utterance(np.concatenate(self._speech), t_end, key=self._count,
@@ -217,6 +229,11 @@ class Endpointer:
                 self._history.append(frame)
         self._buffer = self._buffer[n_frames * FRAME:]
         return done
+
+    def _early_cut(self) -> bool:
+        if not 0 < self.early < self.hangover or self._silent == 0:
+            return False
+        return self._silent % self.early == 0 if self.repeat else self._silent == self.early
 
     def flush(self, t_end: float) -> list[Utterance]:
         """End of stream: speech still open becomes a last utterance ending at t_end."""

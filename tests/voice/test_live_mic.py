@@ -42,21 +42,21 @@ def clips(heldout_clips):
     endpointer from the clip between silences as the live path cuts it."""
     import numpy as np
 
+    from brave_sim.clock import SimClock
     from brave_sim.voice import CommandRecognizer
     from brave_sim.voice._audio import SAMPLE_RATE, read_wav
-    from brave_sim.voice.listener import Endpointer
+    from brave_sim.voice.listener import Endpointer, VoiceListener
 
     recognizer = CommandRecognizer()
 
     def heard(path):
         silence = np.zeros(SAMPLE_RATE, np.int16)
         audio = np.concatenate([silence, read_wav(path), silence])
-        endpointer, words = Endpointer(recognizer.vad), []
+        endpointer, listener = Endpointer(recognizer.vad), VoiceListener(recognizer, SimClock())
         for i in range(0, len(audio), 1024):
             for utterance in endpointer.feed(audio[i:i + 1024], (i + 1024) / SAMPLE_RATE):
-                command = recognizer.recognize(utterance.samples)
-                words.append(command.word if command else None)
-        return words
+                listener.hear(utterance)
+        return [word for _, word, _, _ in listener.log]
 
     chosen = {}
     for word in WORDS:

@@ -34,5 +34,6 @@ def test_endpointer_cuts_a_stream_into_utterances(speech_dir):
         block = stream[i:i + 1600]
         utts += ep.feed(block, (i + len(block)) / 16000)
     utts += ep.flush(len(stream) / 16000)
+    utts = [u for u in utts if not u.partial]  # the endpointed ones (early cuts: test_early_fire.py)
     assert len(utts) == 2
     assert utts[0].t_end < (12000 + 16000 + 12000) / 16000 < utts[1].t_end

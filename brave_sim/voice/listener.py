@@ -36,8 +36,9 @@ log = logging.getLogger("brave_sim.voice")
 #: the Endpointer's default `early_fire_frames` (32 ms VAD frames; 0: endpointed utterances only),
 #: chosen by the rule in docs/voice.md (issue 24, item 6) on the development speakers
 EARLY_FIRE_FRAMES = 1
-#: the Endpointer's default `early_fire_repeat` (a pause's partial again every k silent frames)
-EARLY_FIRE_REPEAT = False
+#: the Endpointer's default `early_fire_repeat` (a pause's partial again every k silent frames),
+#: chosen by the same rule's second look
+EARLY_FIRE_REPEAT = True
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,9 @@ def _frames(*pattern):
     return np.concatenate([np.full(FRAME, 1000 if c == "s" else 0, np.int16) for c in pattern])
 
 
-def _cut(pattern, k, hangover_s=0.3):
-    ep = Endpointer(_FrameVAD(), hangover_s=hangover_s, pre_roll_s=0.0, early_fire_frames=k)
+def _cut(pattern, k, hangover_s=0.3, repeat=False):
+    ep = Endpointer(_FrameVAD(), hangover_s=hangover_s, pre_roll_s=0.0, early_fire_frames=k,
+                    early_fire_repeat=repeat)
     audio = _frames(*pattern)
     return ep.feed(audio, len(audio) / SAMPLE_RATE)
 
@@ -57,12 +58,26 @@ def test_each_pause_within_an_utterance_gives_a_partial_and_speech_after_it_is_s
     assert utts[0].speech_frames == 4 and utts[1].speech_frames == utts[2].speech_frames == 9
 
 
+def test_repeat_cuts_again_every_k_silent_frames_until_the_endpoint():
+    assert [len(u.samples) // FRAME for u in _cut("ssss" + "." * 12, 2, repeat=True)] == [6, 8, 10, 12, 13]
+    assert [u.partial for u in _cut("ssss" + "." * 12, 3, repeat=True)] == [True, True, False]
+    assert [u.partial for u in _cut("ssss" + "." * 12, 3)] == [True, False]
+
+
+def test_the_listener_thread_skips_a_partial_behind_a_newer_piece_of_its_utterance():
+    listener = VoiceListener(_Scripted({}), SimClock())
+    listener._inbox.put(_utt(7, 4, True, key=1))
+    assert not listener._newer_waiting(2) and listener._newer_waiting(1)
+
+
 def test_off_cuts_exactly_the_endpointed_utterances():
     pattern = "..ssss...ss" + "." * 12 + "sss" + "." * 10
-    off, on = _cut(pattern, 0), _cut(pattern, K)
+    off = _cut(pattern, 0)
     assert not any(u.partial for u in off) and len(off) == 2
-    finals = [u for u in on if not u.partial]
-    assert [(u.samples.tobytes(), u.t_end) for u in off] == [(u.samples.tobytes(), u.t_end) for u in finals]
+    assert [u.partial for u in _cut(pattern, 0, repeat=True)] == [False, False]
+    for on in (_cut(pattern, K), _cut(pattern, 1, repeat=True)):
+        finals = [u for u in on if not u.partial]
+        assert [(u.samples.tobytes(), u.t_end) for u in off] == [(u.samples.tobytes(), u.t_end) for u in finals]
     assert all(u.partial is False for u in _cut(pattern, 9))  # at or over the hangover: no partial
     with pytest.raises(ValueError):
         Endpointer(_FrameVAD(), early_fire_frames=-1)

@@ -12,7 +12,8 @@ alone); command = the listener's time stamp when it emitted the command. So the 
 the sound server's and PortAudio's buffers, the wait for the cut (the endpointer's hangover,
 0.3 s of silence before an utterance is closed, or with early firing K > 0 frames, the default
 listener.EARLY_FIRE_FRAMES, K x 32 ms) and recognition. Printed: p50/p95 of that, and of the
-listener's own part (end of the utterance it was heard in, endpointed or early cut -> command). Clips: real Speech Commands words of the
+listener's own part (end of the utterance it was heard in, endpointed or early cut -> command), and the
+slowest clips' two parts. Clips: real Speech Commands words of the
 development (val) speakers of models/kws_split.json, never the test speakers; words right,
 wrong or missed are counted too (not an accuracy figure: too few clips, one speaker set).
 """
@@ -106,7 +107,7 @@ def main() -> int:
         listener.stop()
         server.stop()
 
-    end_to_end, own, right, wrong, missed, extra = [], [], 0, 0, 0, 0
+    end_to_end, own, right, wrong, missed, extra, slow = [], [], 0, 0, 0, 0, []
     for k, (word, t_write, t_speech_end) in enumerate(played):
         t_next = played[k + 1][1] if k + 1 < len(played) else float("inf")
         heard = [c for c in commands if t_write <= c.t < t_next]
@@ -121,6 +122,7 @@ def main() -> int:
         right += 1
         end_to_end.append(c.t - t_speech_end)
         own.append(c.latency_s)
+        slow.append((c.t - t_speech_end, c.latency_s, word))
     print(f"{len(played)} clips of {len(WORDS)} words (val speakers), back-end {recognizer.backend_name}, "
           f"early_fire_frames {endpointer.early}{' repeat' if endpointer.repeat else ''}, load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"heard right {right}, wrong word {wrong}, missed {missed}, commands after a clip's first {extra}; "
@@ -129,6 +131,8 @@ def main() -> int:
     if end_to_end:
         print(f"end of speech -> command, through the sound server: {percentiles(end_to_end)}")
         print(f"  of it, end of the cut utterance -> command:       {percentiles(own)}")
+        print("  slowest: " + ", ".join(f"{w} {1e3 * e:.0f} ms (speech end -> cut {1e3 * (e - o):.0f}, "
+                                        f"cut -> command {1e3 * o:.0f})" for e, o, w in sorted(slow)[::-1][:4]))
     return 0
 
 

@@ -7,6 +7,8 @@ Run from the repository root (each step caches clip evidence in /tmp/brave_enrol
   python -m research.voice.enrol_eval --export-method --dry-run --score loo      # round 9: another score
   python -m research.voice.enrol_eval --export-method --score loo --method F     # rule, written to F,
   python -m research.voice.enrol_eval --measure --method F --out DIR             # measured from F
+  python -m research.voice.enrol_eval --export-method --space bcresnet --method F  # issue 24: BC-ResNet's
+                                                                                   # penultimate layer
 
 Data (all ../shared/data/speech_train, no test-set speaker; the test set ../shared/data/speech is
 never read, except its validation/train noise files, as research/voice/noise_pool.py):
@@ -31,6 +33,8 @@ import numpy as np
 TRAIN = Path("../shared/data/speech_train")
 SPEECH = Path("../shared/data/speech")
 CACHE = Path("/tmp/brave_enrol")
+#: issue 24: the clips' BC-ResNet features are cached apart from the speech embedding's windows
+CACHE_BCRESNET = Path("/tmp/brave_enrol_bcresnet")
 OUT = Path("docs/results/voice/enrolment")
 TUNE_WORDS = ("yes", "no", "up", "down", "bed")
 NEW_WORDS = ("happy", "cat", "left", "right", "stop", "go")
@@ -59,11 +63,12 @@ def word_clips(word: str, cap: int | None, speakers=None, seed: int = 0) -> list
     return [Path(p) for p in paths]
 
 
-def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool) -> dict:
+def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool, space: str = "embedding") -> dict:
     """Per item (label, speaker, path or int16 audio): VAD-trimmed length, speech-embedding windows
-    and (with_default) the default back-end's (word, P) on the same trimmed speech. Cached."""
+    (space "bcresnet": the shipped BC-ResNet's (1, 48) penultimate features of the same trimmed
+    speech instead, research.voice.bcresnet_space) and (with_default) the default back-end's
+    (word, P) on the same trimmed speech. Cached (per space)."""
     from brave_sim.voice._audio import read_wav
-    from brave_sim.voice.speech_embedding import SpeechEmbedding
     from brave_sim.voice.vad import SileroVAD
 
     h = hashlib.sha1(name.encode())
@@ -74,10 +79,18 @@ def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool
     for label, spk, src in items:
         h.update(f"{label}|{spk}|".encode())
         h.update(src.tobytes() if isinstance(src, np.ndarray) else str(src).encode())
-    path = CACHE / f"{name}_{h.hexdigest()[:12]}_d{int(with_default)}.npz"
+    cache = CACHE_BCRESNET if space == "bcresnet" else CACHE
+    path = cache / f"{name}_{h.hexdigest()[:12]}_d{int(with_default)}.npz"
     if not path.exists():
         t0 = time.perf_counter()
-        vad, emb = SileroVAD(), SpeechEmbedding()
+        vad = SileroVAD()
+        if space == "bcresnet":
+            from research.voice.bcresnet_space import BCResNetFeatures
+            net = BCResNetFeatures()
+            embed, shape = (lambda s: net(s)[None]), (1, 48)
+        else:
+            from brave_sim.voice.speech_embedding import SpeechEmbedding
+            embed, shape = SpeechEmbedding().embed_utterance, (9, 96)
         base = None
         if with_default:
             from brave_sim.voice.recognizers import make_backend
@@ -85,7 +98,7 @@ def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool
             from brave_sim.voice.vocabulary import DEFAULT
             base = make_backend(DEFAULT_BACKEND, DEFAULT.words)
         n = len(items)
-        length, windows = np.zeros(n, int), np.zeros((n, 9, 96), np.float32)
+        length, windows = np.zeros(n, int), np.zeros((n, *shape), np.float32)
         dword, dp = np.array([""] * n, dtype=object), np.zeros(n)
         for i, (_, _, src) in enumerate(items):
             audio = src if isinstance(src, np.ndarray) else read_wav(src)
@@ -93,11 +106,11 @@ def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool
             if s is None or len(s) == 0:
                 continue
             length[i] = len(s)
-            windows[i] = emb.embed_utterance(s)
+            windows[i] = embed(s)
             if base is not None:
                 w, p = base.transcribe(s)
                 dword[i], dp[i] = w or "", p
-        CACHE.mkdir(parents=True, exist_ok=True)
+        cache.mkdir(parents=True, exist_ok=True)
         np.savez(path, length=length, windows=windows, dword=dword.astype(str), dp=dp)
         print(f"{name}: {n} items, {int((length > 0).sum())} passed the VAD ({time.perf_counter() - t0:.0f} s)",
               flush=True)
@@ -145,9 +158,10 @@ def decisions(matcher, ev: dict, idx: np.ndarray) -> tuple[list, np.ndarray, np.
 
 # ---------------------------------------------------------------- tuning (the only place settings come from)
 
-def tune_evidence() -> tuple[dict, dict]:
+def tune_evidence(space: str = "embedding") -> tuple[dict, dict]:
     items = [(w, speaker(p), p) for w in TUNE_WORDS for p in word_clips(w, 250, is_tuning_speaker, seed=1)]
-    return evidence(items, "tune", with_default=False), evidence(noise_items("train"), "tune_noise", False)
+    return (evidence(items, "tune", with_default=False, space=space),
+            evidence(noise_items("train"), "tune_noise", False, space=space))
 
 
 def logistic_1d(x: np.ndarray, y: np.ndarray, iters: int = 50) -> tuple[float, float]:
@@ -187,7 +201,8 @@ def cohort_from(ev: dict, per_word: int = COHORT_PER_WORD, seed: int = 9) -> tup
 
 
 #: round 10: the space the clips are compared in ("embedding": the speech embedding's windows;
-#: "embed-sc-dev": that head's 512 hidden units; research only, a method file names its space)
+#: "embed-sc-dev": that head's 512 hidden units; issue 24, "bcresnet": the shipped BC-ResNet's 48
+#: penultimate features; research only, a method file names its space)
 SPACE = "embedding"
 
 
@@ -215,7 +230,7 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = T
     score "cosine-split": the plain rule on those same speakers (the fair comparison)."""
     from brave_sim.voice.recognizers.enrolled import METHOD_FILE, EnrolledWords
 
-    ev, noise = tune_evidence()
+    ev, noise = tune_evidence("bcresnet" if SPACE == "bcresnet" else "embedding")
     if SPACE == "embed-sc-dev":
         ev, noise = head_space(ev), head_space(noise)
     ok = ev["length"] > 0
@@ -271,8 +286,11 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = T
             "mean": [round(float(v), 6) for v in settings["mean"]], "std": [round(float(v), 6) for v in settings["std"]],
             "threshold_by_k": threshold_by_k, "calibration_by_k": calibration_by_k, "tuning": tuning}
     if SPACE != "embedding":
+        what = ("the shipped BC-ResNet's penultimate features (/net/ReduceMean_output_0, 48; "
+                "VAD-trimmed utterance centred in 1 s, log-mel)" if SPACE == "bcresnet" else f"{SPACE} hidden units")
         meta.update(space=SPACE, command=meta["command"] + f" --space {SPACE}",
-                    method=meta["method"].replace("speech-embedding windows", f"{SPACE} hidden units"))
+                    method=meta["method"].replace("mean-pooled speech-embedding windows", what)
+                    if SPACE == "bcresnet" else meta["method"].replace("speech-embedding windows", what))
     if score == "loo":
         meta.update(score="loo", command=meta["command"] + " --score loo",
                     method=meta["method"] + "; divided by the word's leave-one-out agreement (round 9)")
@@ -293,12 +311,13 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = T
 
 # ---------------------------------------------------------------- measurement (settings fixed above)
 
-def measure_evidence() -> tuple[dict, dict]:
+def measure_evidence(space: str = "embedding") -> tuple[dict, dict]:
     other = lambda s: not is_tuning_speaker(s)
     items = [(w, speaker(p), p) for w in NEW_WORDS for p in word_clips(w, 971 if w == "happy" else 300, seed=2)]
     items += [(w, speaker(p), p) for w in RARE_WORDS for p in word_clips(w, None)]
     items += [(w, speaker(p), p) for w in ("yes", "no", "up", "down") for p in word_clips(w, 80, other, seed=2)]
-    return evidence(items, "measure", with_default=True), evidence(noise_items("val"), "measure_noise", True)
+    return (evidence(items, "measure", with_default=True, space=space),
+            evidence(noise_items("val"), "measure_noise", True, space=space))
 
 
 #: round 9: the method file a measurement reads (None: the shipped enrol_method.json)
@@ -397,13 +416,14 @@ def confusions(ev, k: int, draws: int, rng, top: int = 10) -> dict:
 
 
 def measure(draws: int = 10, out_dir: Path = OUT) -> dict:
-    ev, noise = measure_evidence()
-    if METHOD_PATH and json.loads(Path(METHOD_PATH).read_text()).get("space") == "embed-sc-dev":
+    space = json.loads(Path(METHOD_PATH).read_text()).get("space", "embedding") if METHOD_PATH else "embedding"
+    ev, noise = measure_evidence("bcresnet" if space == "bcresnet" else "embedding")
+    if space == "embed-sc-dev":
         ev, noise = head_space(ev), head_space(noise)
     rng = np.random.default_rng(2026)
     command = "python -m research.voice.enrol_eval --measure" + (
         f" --method {METHOD_PATH} --out {out_dir}" if METHOD_PATH else "")
-    out = {"command": command, "draws": draws, "method_file": str(METHOD_PATH or "brave_sim/voice/recognizers/enrol_method.json"),
+    out = {"command": command, "draws": draws, **({"space": space} if space != "embedding" else {}), "method_file": str(METHOD_PATH or "brave_sim/voice/recognizers/enrol_method.json"),
            "data": "speech_train (no test-set speaker); noise: validation noise pool of ../shared/data/speech",
            "clips": {w: int((ev["label"] == w).sum()) for w in sorted(set(ev["label"]))},
            "noise_segments": int(len(noise["label"])), "alone": {}, "combined": {}}
@@ -481,15 +501,17 @@ def main() -> None:
                     help="the tuning's score rule (round 9: znorm / cmean against a cohort; cosine-split: the plain "
                          "rule on the same speakers, for the comparison)")
     ap.add_argument("--dry-run", action="store_true", help="with --export-method: print the tuning, write nothing")
-    ap.add_argument("--space", default="embedding", choices=("embedding", "embed-sc-dev"),
-                    help="round 10, --export-method: compare clips in embed-sc-dev's hidden layer (--dry-run or --method F)")
+    ap.add_argument("--space", default="embedding", choices=("embedding", "embed-sc-dev", "bcresnet"),
+                    help="--export-method: compare clips in embed-sc-dev's hidden layer (round 10) or the shipped "
+                         "BC-ResNet's penultimate layer (issue 24); --dry-run or --method F only. --measure reads "
+                         "the space from the method file")
     ap.add_argument("--method", type=Path, default=None,
                     help="--export-method: write the method here instead of the package; --measure: read it from here")
     ap.add_argument("--out", type=Path, default=OUT, help="--measure: the results folder")
     args = ap.parse_args()
     global METHOD_PATH, SPACE
     if args.space != "embedding" and args.export_method and not (args.dry_run or args.method):
-        raise SystemExit("--space embed-sc-dev writes only to --method F (the package's method has no such space)")
+        raise SystemExit(f"--space {args.space} writes only to --method F (the package's method has no such space)")
     SPACE = args.space
     if args.export_method:
         export_method(score=args.score, write=False if args.dry_run else (args.method or True))

@@ -286,7 +286,7 @@ def export_method(draws: int = 20, score: str = "cosine", write: bool | Path = T
             "mean": [round(float(v), 6) for v in settings["mean"]], "std": [round(float(v), 6) for v in settings["std"]],
             "threshold_by_k": threshold_by_k, "calibration_by_k": calibration_by_k, "tuning": tuning}
     if SPACE != "embedding":
-        what = ("the shipped BC-ResNet's penultimate features (/net/ReduceMean_output_0, 48; "
+        what = ("penultimate features of the shipped BC-ResNet (/net/ReduceMean_output_0, 48; "
                 "VAD-trimmed utterance centred in 1 s, log-mel)" if SPACE == "bcresnet" else f"{SPACE} hidden units")
         meta.update(space=SPACE, command=meta["command"] + f" --space {SPACE}",
                     method=meta["method"].replace("mean-pooled speech-embedding windows", what)

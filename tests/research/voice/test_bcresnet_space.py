@@ -69,7 +69,11 @@ def test_the_tensor_is_the_classifiers_input(features, clips):
     model = onnx.load(str(BCRESNET_DIR / NET_FILE))
     init = {t.name: numpy_helper.to_array(t) for t in model.graph.initializer}
     conv = next(n for n in model.graph.node if n.op_type == "Conv" and n.input[1] == "net.classifier.weight")
-    assert PENULTIMATE in [i for n in model.graph.node for i in n.input if n.output[0] == conv.input[0]]
+    producer = {o: n for n in model.graph.node for o in n.output}
+    x = conv.input[0]
+    while producer[x].op_type == "Unsqueeze":   # (B, 48) -> (B, 48, 1, 1) before the 1 x 1 conv
+        x = producer[x].input[0]
+    assert x == PENULTIMATE and producer[x].op_type == "ReduceMean"
     w, bias = init["net.classifier.weight"][:, :, 0, 0], init["net.classifier.bias"]
     for s in clips("left", 2):
         probs, f = features.both(s)

@@ -171,3 +171,60 @@ def test_an_unknown_audit_part_is_one_sentence(data_dir, tmp_path, capsys, bad):
                  "--out", str(tmp_path), "--models", "ts_lr", "--audit", bad])
     assert code == 2
     assert "--audit" in capsys.readouterr().err
+
+
+def _recording_with_eyes(seed=2, seconds=90.0):
+    """16 Cyton channels: independent brain-like sources mixed at random, plus a saccade-like
+    ocular source (steps every ~1 s) strongest on F7/F8 and Fp1/Fp2 and spread to F3, F4, C3."""
+    rng = np.random.default_rng(seed)
+    names = list(CYTON_DAISY_CHANNELS)
+    n = int(seconds * SFREQ)
+    sources = rng.laplace(0, 5, (12, n))
+    data = rng.normal(0, 5, (len(names), len(sources))) @ sources / 4 + rng.normal(0, 1, (len(names), n))
+    jumps = np.repeat(rng.normal(0, 60, int(seconds) + 1), int(SFREQ))[:n]
+    eye = np.convolve(jumps, np.ones(5) / 5, mode="same")
+    for ch, gain in (("F7", 1.0), ("F8", -1.0), ("Fp1", 0.7), ("Fp2", -0.5), ("F3", 0.4), ("F4", -0.4),
+                     ("C3", 0.2)):
+        data[names.index(ch)] += gain * eye
+    return mne.io.RawArray(data * 1e-6, mne.create_info(names, SFREQ, "eeg"), verbose="error"), eye
+
+
+def test_ica_removes_an_injected_ocular_source_and_keeps_every_channel():
+    raw, eye = _recording_with_eyes()
+    before = raw.get_data() * 1e6
+    removed = audit.remove_ocular_ica(raw)
+    assert removed
+    assert raw.ch_names == list(CYTON_DAISY_CHANNELS)
+    cleaned = raw.get_data() * 1e6
+    for ch in ("F7", "F8", "F3", "C3"):
+        i = raw.ch_names.index(ch)
+        assert abs(np.corrcoef(before[i], eye)[0, 1]) > 0.3, ch
+        assert abs(np.corrcoef(cleaned[i], eye)[0, 1]) < 0.1, ch
+
+
+def test_eval_eog_ica_on_a_montage_without_the_eog_pairs_is_one_sentence(tmp_path, capsys):
+    files = _central_only_recordings(tmp_path)
+    code = main(["eval", "--train", *files, "--events", EVENTS, "--out", str(tmp_path / "out"), "--models",
+                 "ts_lr", "--channels", "file", "--folds", "2", "--eog", "ica", "--quiet"])
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert "--eog ica needs the EOG derivations F7-F8 or Fp1-Fp2" in err and len(err.splitlines()) == 1
+
+
+def test_an_ica_run_is_audited_on_its_cleaned_ocular_channels():
+    full = _trials("brain")
+    asked = []
+
+    def load(inp):
+        asked.append(inp)
+        return full, None
+
+    def score(trials, n_train, chosen, window):
+        return {"models": {name: {"accuracy": 0.5, "balanced_accuracy": 0.5, "trial_accuracy": 0.5,
+                                  "per_subject_trial": {}} for name in chosen}}
+
+    loaded = (audit.crop(full, 0.0, 4.0, -0.6), None)
+    _, settings = audit.run_audit(score, load, audit.Input(eog="ica"), loaded, {"ts_lr": None},
+                                  parts=("ocular_only", "time"), log=lambda m: None)
+    assert settings["ocular_input"] == "ica_cleaned"
+    assert asked and all(inp.eog == "ica" for inp in asked)

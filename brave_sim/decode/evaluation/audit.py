@@ -9,6 +9,8 @@ same folds, on an input that the eyes explain better than the brain:
 - `below_4hz`: the recording band-passed to 0.5-4 Hz (slow eye and cue-locked potentials).
 - `eog_regressed`: the EOG derivations F7-F8 and Fp1-Fp2 regressed out of the other channels
   (MNE's EOGRegression, fitted per recording; no labels are read), their electrodes dropped.
+- with `eog="ica"` (the run's input ICA-cleaned, remove_ocular_ica) the ocular controls read the
+  cleaned ocular channels, which are what its model reads.
 - `time`: accuracy in short windows from the cue, on all channels and on the ocular ones. Imagery's
   ERD builds over 0.5-2 s; a peak in the first 0.6 s points to the eyes or a visual response.
 
@@ -89,6 +91,47 @@ def regress_eog(raw):
     return raw
 
 
+def ocular_ica(raw, seed: int = 0):
+    """The ICA of `raw` with its ocular components in `exclude` (raw is left as it is).
+
+    FastICA, all components, fitted on a 1 Hz high-passed copy of the recording; the components
+    that mne.preprocessing.ICA.find_bads_eog flags (MNE's defaults) against the EOG derivations
+    F7-F8 and Fp1-Fp2 are excluded. No label is read.
+    """
+    import warnings
+
+    import mne
+    from mne.preprocessing import ICA
+
+    pairs = eog_pairs(raw.ch_names)
+    if not pairs:
+        raise BraveError("--eog ica needs the EOG derivations F7-F8 or Fp1-Fp2, and the montage has "
+                         "neither pair.")
+    names = [f"EOG{i}" for i in range(len(pairs))]
+    with mne.utils.use_log_level("ERROR"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # FastICA's non-convergence note on some recordings
+        fit_on = raw.copy().filter(1.0, None)
+        fit_on = mne.set_bipolar_reference(fit_on, anode=[a for a, _ in pairs], cathode=[b for _, b in pairs],
+                                           ch_name=names, drop_refs=False, copy=False)
+        fit_on.set_channel_types({n: "eog" for n in names})
+        ica = ICA(n_components=None, method="fastica", random_state=seed, max_iter="auto")
+        ica.fit(fit_on, picks="eeg")
+        bads, _ = ica.find_bads_eog(fit_on, ch_name=names)
+    ica.exclude = [int(b) for b in bads]
+    return ica
+
+
+def remove_ocular_ica(raw, ica=None) -> list[int]:
+    """Remove the ocular ICA components (`ocular_ica`, or the given fitted `ica`) from `raw` in
+    place, every channel kept; return the indices of the components removed."""
+    import mne
+
+    ica = ocular_ica(raw) if ica is None else ica
+    with mne.utils.use_log_level("ERROR"):
+        ica.apply(raw)
+    return list(ica.exclude)
+
+
 @dataclass(frozen=True)
 class Input:
     """What a model is shown: band, channels, time span after the cue and EOG handling."""
@@ -97,7 +140,7 @@ class Input:
     tmin: float = 0.0
     tmax: float | None = None
     channels: tuple[str, ...] | None = None  # None: all the loader gives
-    eog: str = "keep"  # "keep" or "regress"
+    eog: str = "keep"  # "keep", "regress" or "ica" (remove_ocular_ica)
 
 
 def subset_channels(trials, names):
@@ -137,7 +180,8 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
     samples per trial); `load(Input)` reads the same recordings with another input and returns
     (trials, n_train) as `loaded` holds them for `base`. `time_models`: the models of the time
     curve (None: all of `models`). The ocular controls always see the ocular channels as the
-    recording has them, in the run's band (never EOG-regressed); the verdict judges the time
+    recording has them, in the run's band (never EOG-regressed), except after `eog="ica"`, whose
+    model reads the cleaned ocular channels: its controls are those; the verdict judges the time
     windows that overlap the run's own trial span.
     """
     unknown = [p for p in parts if p not in PARTS]
@@ -153,6 +197,7 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
                 "chance": round(1.0 / max(len(trials.classes), 1), 4), "parts": list(parts),
                 "time_windows_s": [list(w) for w in TIME_WINDOWS], "slow_band_hz": list(SLOW_BAND),
                 "eog_derivations": ["-".join(p) for p in EOG_DERIVATIONS], "notes": notes}
+    settings["ocular_input"] = "ica_cleaned" if base.eog == "ica" else "raw"
     if kind == "frontal":
         notes.append(f"the montage has none of {', '.join(OCULAR)}; its frontal channels "
                      f"{', '.join(ocular)} stand in for the ocular ones.")
@@ -176,6 +221,8 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
         if base.eog == "regress":
             notes.append("the run itself is EOG-regressed: its own scores are the eog_regressed control.")
         else:
+            if base.eog == "ica":
+                notes.append("eog_regressed is the regression in place of the ICA, not after it.")
             try:
                 regressed = load(replace(base, eog="regress"))
             except BraveError as exc:
@@ -210,7 +257,7 @@ def run_audit(evaluate_fn: Callable[..., dict], load: Callable[[Input], tuple], 
 def _eyes_input(load, base: Input, trials):
     """(Input to load for the ocular controls or None: the run's trials will do, channels, kind)."""
     ocular, kind = ocular_channels(trials.ch_names)
-    if ocular and base.eog == "keep":
+    if ocular and base.eog in ("keep", "ica"):
         return None, ocular, kind
     wider = replace(base, eog="keep", channels=None if ocular else OCULAR)
     try:

@@ -76,9 +76,11 @@ def register(subparsers) -> None:
     p.add_argument("--tmin", type=float, default=0.0, help="trial start after the cue (s)")
     p.add_argument("--tmax", type=float, help="trial end after the cue (s; default: annotation duration)")
     p.add_argument("--band", default="8,30", help="causal band-pass 'LO,HI' Hz applied to the recording, or none")
-    p.add_argument("--eog", choices=("keep", "regress"), default="keep",
+    p.add_argument("--eog", choices=("keep", "regress", "ica"), default="keep",
                    help="regress: the EOG derivations F7-F8, Fp1-Fp2 regressed out of the other channels "
-                        "and their electrodes dropped (brave_sim.decode.evaluation.audit.regress_eog)")
+                        "and their electrodes dropped (brave_sim.decode.evaluation.audit.regress_eog); "
+                        "ica: the ICA components find_bads_eog flags against them removed from each "
+                        "recording, every channel kept (audit.remove_ocular_ica)")
     p.add_argument("--channels", default="cyton",
                    help="cyton (the 16 Cyton+Daisy positions), file (the file's EEG channels) or a comma list")
     p.add_argument("--sfreq", type=float, default=125.0, help="resample to this rate (Hz)")

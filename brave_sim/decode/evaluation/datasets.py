@@ -211,12 +211,17 @@ def windows_from_raw(raw: mne.io.BaseRaw, event_map: dict[str, str] | str, windo
     return X, labels[trial_ids], trial_ids
 
 
+#: Ocular ICA per (file, channels, rate), fitted once per process (it reads neither band nor labels).
+_OCULAR_ICA: dict = {}
+
+
 def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHANNELS,
                 sfreq: float | None = CYTON_DAISY_SFREQ, band: tuple[float, float] | None = (8.0, 30.0),
                 tmin: float = 0.0, tmax: float | None = None, progress=None, eog: str = "keep") -> TrialSet:
     """Read, pick, resample, band-pass (causal) and cut every file; trials of all files together.
     `eog="regress"` regresses the EOG derivations out of each recording after the band-pass
-    (brave_sim.decode.evaluation.audit.regress_eog). `progress` (brave_sim.progress, None: silent) counts
+    (brave_sim.decode.evaluation.audit.regress_eog); `eog="ica"` removes its ocular ICA components
+    before it (audit.remove_ocular_ica). `progress` (brave_sim.progress, None: silent) counts
     the files read."""
     from brave_sim.progress import tasks_of
 
@@ -228,12 +233,22 @@ def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHA
     task = tasks_of(progress).task(len(files), "reading recordings")
     for path in files:
         task.update(f"reading {path.name}")
-        raw = band_pass(read_recording(path, ch_names=ch_names, sfreq=sfreq), band)
+        if eog not in ("keep", "regress", "ica"):
+            raise BraveError(f"eog={eog!r} is none of 'keep', 'regress', 'ica'.")
+        raw = read_recording(path, ch_names=ch_names, sfreq=sfreq)
+        if eog == "ica":
+            from brave_sim.decode.evaluation.audit import ocular_ica, remove_ocular_ica
+            key = (str(Path(path).resolve()), tuple(raw.ch_names), float(raw.info["sfreq"]))
+            if key not in _OCULAR_ICA:
+                try:
+                    _OCULAR_ICA[key] = ocular_ica(raw)
+                except BraveError as exc:
+                    raise BraveError(f"{path.name}: {exc}") from None
+            remove_ocular_ica(raw, _OCULAR_ICA[key])
+        raw = band_pass(raw, band)
         if eog == "regress":
             from brave_sim.decode.evaluation.audit import regress_eog
             regress_eog(raw)
-        elif eog != "keep":
-            raise BraveError(f"eog={eog!r} is neither 'keep' nor 'regress'.")
         if names is None:
             names, rate = tuple(raw.ch_names), float(raw.info["sfreq"])
         elif tuple(raw.ch_names) != names or abs(raw.info["sfreq"] - rate) > 1e-6:

@@ -242,6 +242,8 @@ def summarize(rows: list[dict], limit_s: float | None = None, extra: dict | None
     }
     if best.get("goal_select_voice_alone"):
         summary["best"]["goal_select_voice_alone"] = True
+    elif best.get("goal_selection"):  # its decisions move nothing: the goal figures are the cell's
+        summary["best"]["goal_selection"] = best["goal_selection"]
     decoder_cells = [c for c in cells if c["ka"] > 0]
     if decoder_cells:
         # K_a = 0 moves nothing by the decoder, so it has no HITL gain: the best cell where the

@@ -71,3 +71,19 @@ def test_voice_alone_goal_selection_prints_no_decoder_figures():
             for s in range(4)]
     line = honest_line(summarize(rows, 60.0)["best"])
     assert "voice alone" in line and "Wolpaw" not in line and "balanced" not in line
+
+
+def test_the_best_goal_selection_cell_prints_its_goal_figures_not_decision_accuracy():
+    from brave_sim.study.aggregate import summarize
+    from brave_sim.study.cli import honest_line
+
+    rows = [{"ka": 0.01, "kh": 0.12, "seed": s, "subject": 0, "success": True, "time_to_grasp_s": 9.0,
+             "goal_confusion": [[1, 0], [0, 0]] if s % 2 else [[0, 0], [0, 1]], "goal_selecting_min": 0.1,
+             "goal_brain_proposals": 1, "goal_brain_right": 1, "goal_first_right": True, "goal_undone": 0,
+             "goal_chosen_by": "brain", "balanced_online_accuracy": 0.3, "itr_wolpaw_bits_per_min": 17.0,
+             "decoder_travel_share": 1.0}
+            for s in range(4)]
+    best = summarize(rows, 60.0)["best"]
+    assert "goal_selection" in best
+    line = honest_line(best)
+    assert "chose the goal" in line and "Wolpaw" not in line and "balanced" not in line

@@ -86,6 +86,26 @@ def cohort_fits(folder: SessionFolder, opts: SessionOptions) -> dict | None:
     return manifest if same else None
 
 
+#: seconds a cue needs beyond the cohort's first window: a cue's annotation can end a little
+#: before --trial-s (the cue display's own timing), and a window must fit wholly inside it
+CUE_SPARE_S = 0.3
+
+
+def check_trial_length(folder: SessionFolder, opts: SessionOptions) -> None:
+    """One sentence (before any recording) when the cue is too short for the cohort bundle the
+    session will adapt: it decodes from its `tmin` after the cue, in windows of `window` samples."""
+    manifest = cohort_fits(folder, opts)
+    if manifest is None:
+        return
+    need = round(float(manifest.get("tmin") or 0.0) + int(manifest["window"]) / float(manifest["sfreq"])
+                 + CUE_SPARE_S, 2)
+    if opts.trial_s + 1e-9 < need:
+        raise BraveError(f"--trial-s {opts.trial_s:g} is too short for the cohort bundle "
+                         f"{opts.cohort_bundle.name}, which decodes from {float(manifest.get('tmin') or 0):g} s "
+                         f"after the cue in {int(manifest['window']) / float(manifest['sfreq']):g} s windows: "
+                         f"cue at least {need:g} s (or train from scratch with --cohort none).")
+
+
 def session_classes(folder: SessionFolder, opts: SessionOptions) -> tuple[str, ...]:
     """The classes to cue: --classes, else the cohort's where it fits, else left/right/idle."""
     if opts.classes:
@@ -156,6 +176,7 @@ def calibrate(folder: SessionFolder, opts: SessionOptions, log=print, progress=N
         from brave_sim.session.recorder import bids_label, save_bids
 
         classes = session_classes(folder, opts)
+        check_trial_length(folder, opts)
         raw, out, fif = _record(folder, "calibrate", opts, opts.trials, opts.seed, classes, log,
                                 progress)
         bids = save_bids(raw, out / "bids", subject=bids_label(folder.name), session="01",

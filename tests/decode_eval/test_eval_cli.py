@@ -123,8 +123,13 @@ def test_defaults_are_the_headline_configuration():
     from brave_sim.cli import build_parser
     from brave_sim.decode.evaluation.cli import ensemble_settings
 
+    from brave_sim.decode.evaluation.cli import resolve_windows
+
     args = build_parser().parse_args(["eval", "--audit", "none", "--train", "x.edf", "--events", EVENTS, "--out", "o"])
-    assert (args.protocol, args.folds, args.align, args.window, args.step) == ("loso", 5, "euclidean", 500, 500)
+    resolve_windows(args)
+    # brain-only input (issue 22's rule, round 2, candidate F): 1.5-4.0 s after the cue, one window
+    assert (args.tmin, args.tmax, args.band) == (1.5, 4.0, "8,30")
+    assert (args.protocol, args.folds, args.align, args.window, args.step) == ("loso", 5, "euclidean", 312, 312)
     assert (args.sweep, args.tsne_points, args.models) == ("none", 0, "ensemble,lstm,cnn,rf,eegnet,csp_lda,ts_lr")
     assert ensemble_settings(args) == {"cv": 3, "stack_cv": "subject", "val_fraction": 0.2, "patience": 6}
 
@@ -146,7 +151,7 @@ def test_a_default_run_shows_progress_lines_with_unit_counts(three_subjects, tmp
     assert any("3 folds x 3 models: 9/9" in line and "done in" in line for line in progress)
     assert "[brave" not in captured.out and "ts_lr     accuracy" in captured.out
     results = json.loads((tmp_path / "results.json").read_text())
-    assert (results["protocol"], results["window"], results["align"]) == ("loso", 500, "euclidean")
+    assert (results["protocol"], results["window"], results["align"]) == ("loso", 312, "euclidean")
     assert results["model_params"]["ensemble"]["stack_cv"] == "subject"
     training = results["models"]["ensemble"]["per_fold"][0]["training"]
     assert training["final"]["cnn"]["val_by"] == "trial"   # early stopping on (2) training subjects' trials

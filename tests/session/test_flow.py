@@ -200,3 +200,13 @@ def test_a_board_missing_or_busy_is_one_sentence(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
     assert main(["session", "new", "x", "--root", str(tmp_path), "--source", "brainflow:synthetic,gian=8"]) == 2
     assert "is not KEY=VALUE" in capsys.readouterr().err
+
+
+def test_a_cue_too_short_for_the_cohort_is_one_sentence_before_any_recording(tmp_path, capsys):
+    """The shipped cohort decodes from 1.5 s after the cue in 1.2 s windows (brain-only input):
+    a 2 s cue could never give it a window, so calibrate refuses before it records."""
+    folder = new(tmp_path, "ana", "--trial-s", "2")
+    assert main(["session", "calibrate", "ana", "--root", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--trial-s 2 is too short" in err and "at least 3 s" in err and "Traceback" not in err
+    assert not (folder.step_dir("calibrate") / "raw.fif").exists()

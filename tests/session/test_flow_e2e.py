@@ -20,7 +20,7 @@ from brave_sim.session.folder import STEPS, SessionFolder
 
 pytestmark = [pytest.mark.slow, pytest.mark.hardware,
               pytest.mark.filterwarnings("ignore:pkg_resources is deprecated")]
-SHORT = ["--trials", "5", "--trial-s", "2", "--rest-s", "0.5", "--operating-trials", "2",
+SHORT = ["--trials", "5", "--trial-s", "3", "--rest-s", "0.5", "--operating-trials", "2",
          "--check-seconds", "2", "--accept-no-go", "--timeout-s", "4", "--run-seed", "1"]
 
 

@@ -24,8 +24,13 @@ from brave_sim.progress import Progress, add_quiet_flag
 
 #: The window lengths the sweep of the earlier runs used (--sweep is off by default).
 EARLIER_SWEEP = "63,100,150,200,250"
-#: Whole trials: one 500-sample (4 s at 125 Hz) window per EEGMMIDB trial.
+#: Whole trials from the cue: one 500-sample (4 s at 125 Hz) window per EEGMMIDB trial (the
+#: earlier headline input, which reads the eyes; research scripts that reproduce it use it).
 HEADLINE_WINDOW = 500
+#: The default trial span (s after the cue): the brain-only input issue 22's rule chose (round 2,
+#: candidate F, docs/evaluation.md): on unseen subjects the ocular channels alone stay <= 0.55 in
+#: every window of it. Earlier spans read the eyes, which follow EEGMMIDB's target.
+BRAIN_ONLY_TMIN, BRAIN_ONLY_TMAX = 1.5, 4.0
 
 CALIBRATION_HELP = ("with --test: each test subject's calibration recordings (matched by the subject id "
                     "in the file name or header); the cohort model is adapted on them and scored on "
@@ -67,14 +72,16 @@ def register(subparsers) -> None:
                    help="K folds (default 5); with loso, K at least the number of subjects leaves "
                         "one subject out at a time")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--window", type=int, default=HEADLINE_WINDOW,
-                   help=f"window length in samples (default {HEADLINE_WINDOW}: whole 4 s trials at "
-                        f"125 Hz; {DEFAULT_WINDOW} = the online decoder's 1.2 s)")
-    p.add_argument("--step", type=int, default=HEADLINE_WINDOW,
-                   help=f"hop between windows in a trial (samples; default {HEADLINE_WINDOW}: one "
-                        f"window per trial; {DEFAULT_STEP} before)")
-    p.add_argument("--tmin", type=float, default=0.0, help="trial start after the cue (s)")
-    p.add_argument("--tmax", type=float, help="trial end after the cue (s; default: annotation duration)")
+    p.add_argument("--window", type=int, default=None,
+                   help=f"window length in samples (default: the whole span --tmin to --tmax, one "
+                        f"window per trial; {DEFAULT_WINDOW} = the online decoder's 1.2 s)")
+    p.add_argument("--step", type=int, default=None,
+                   help=f"hop between windows in a trial (samples; default: the window; {DEFAULT_STEP} before)")
+    p.add_argument("--tmin", type=float, default=BRAIN_ONLY_TMIN,
+                   help=f"trial start after the cue (s; default {BRAIN_ONLY_TMIN:g}: brain-only input, "
+                        "docs/evaluation.md; 0 takes the first seconds, which hold the eyes)")
+    p.add_argument("--tmax", type=float, default=BRAIN_ONLY_TMAX,
+                   help=f"trial end after the cue (s; default {BRAIN_ONLY_TMAX:g})")
     p.add_argument("--band", default="8,30", help="causal band-pass 'LO,HI' Hz applied to the recording, or none")
     p.add_argument("--eog", choices=("keep", "regress", "ica"), default="keep",
                    help="regress: the EOG derivations F7-F8, Fp1-Fp2 regressed out of the other channels "
@@ -187,8 +194,19 @@ def _concat(a: TrialSet, b: TrialSet) -> TrialSet:
                     a.ch_names, a.sfreq, tuple(dict.fromkeys(a.classes + b.classes)))
 
 
+def resolve_windows(args) -> None:
+    """--window and --step default to the whole span --tmin..--tmax (one window per trial)."""
+    if args.tmax is not None and args.tmax <= args.tmin:
+        raise BraveError(f"--tmax {args.tmax:g} must be after --tmin {args.tmin:g}.")
+    if args.window is None:
+        args.window = int((args.tmax - args.tmin) * args.sfreq + 1e-9)
+    if args.step is None:
+        args.step = args.window
+
+
 def run_eval(args) -> int:
     event_map = parse_event_map(args.events)
+    resolve_windows(args)
     if args.loop is not None:
         return run_loop_cli(args, event_map)
     if args.calibration is not None:

@@ -20,15 +20,16 @@ from pathlib import Path
 import numpy as np
 
 
-def load_cohort_trials():
+def load_cohort_trials(tmin: float = 0.0, tmax: float | None = None):
     """All 49 subjects' R04, R08, R12 trials (Cyton montage, 125 Hz, causal 8-30 Hz), cached."""
     from brave_sim.decode.evaluation.datasets import TrialSet, expand_paths, load_trials
     from brave_sim.paths import shared_data_dir
 
-    cache = Path(os.environ.get("TMPDIR", "/tmp")) / "brave_transfer_eegmmidb16_8_30.npz"
+    span = "" if (tmin, tmax) == (0.0, None) else f"_{tmin:g}_{tmax:g}"
+    cache = Path(os.environ.get("TMPDIR", "/tmp")) / f"brave_transfer_eegmmidb16_8_30{span}.npz"
     if not cache.exists():
         ts = load_trials(expand_paths([shared_data_dir() / "eeg" / "eegmmidb16"]), "T1=left,T2=right",
-                         band=(8.0, 30.0))
+                         band=(8.0, 30.0), tmin=tmin, tmax=tmax)
         np.savez(cache, data=ts.data, labels=ts.labels.astype(str), subjects=ts.subjects.astype(str),
                  sources=np.asarray([Path(s).name for s in ts.sources]), ch=np.asarray(ts.ch_names))
     z = np.load(cache)
@@ -49,6 +50,13 @@ def main(argv=None) -> int:
     p.add_argument("--only-folds", default="", help="comma list of fold numbers to run (default all)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--calibration-run", default="R04")
+    p.add_argument("--tmin", type=float, default=0.0,
+                   help="trial start after the cue (s; default 0: the issue-17 figures; 1.5 with "
+                        "--tmax 4.0 is issue 22's brain-only input)")
+    p.add_argument("--tmax", type=float, default=None, help="trial end (s; default: the annotation's)")
+    p.add_argument("--members", default="", help="the cohort ensemble's members (default: its own)")
+    p.add_argument("--methods", default="", help="adaptations, comma list, or all (with 'selected'); "
+                                                "default: every transfer method")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
 
@@ -57,15 +65,20 @@ def main(argv=None) -> int:
     from brave_sim.decode.evaluation.cli import HEADLINE_WINDOW
     from brave_sim.decode.evaluation.evaluate import default_model_factories, make_folds
     from brave_sim.decode.transfer import METHODS
-    from brave_sim.decode.evaluation.calibration import summarise, transfer_fold
+    from brave_sim.decode.evaluation.calibration import ALL_METHODS, summarise, transfer_fold
 
     torch.set_num_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)
-    trials = load_cohort_trials()
+    trials = load_cohort_trials(args.tmin, args.tmax)
+    window = HEADLINE_WINDOW if args.tmin == 0.0 and args.tmax is None else int(trials.data.shape[2])
+    methods = (ALL_METHODS if args.methods == "all" else
+               tuple(m.strip() for m in args.methods.split(",") if m.strip()) or METHODS)
     folds = make_folds(trials, "loso", args.folds, args.seed)
     wanted = {int(k) for k in args.only_folds.split(",") if k.strip()} or set(range(len(folds)))
     # the ensemble exactly as `brave eval`'s defaults configure it (eval_cli.ensemble_settings)
     params = {"cv": 3, "stack_cv": "subject", "val_fraction": 0.2, "patience": 6}
+    if args.members:
+        params["members"] = tuple(m.strip() for m in args.members.split(",") if m.strip())
     calib = np.asarray([args.calibration_run in str(s) for s in trials.sources])
     per_subject, t0 = {}, time.time()
     for k, fold in enumerate(folds):
@@ -75,13 +88,14 @@ def main(argv=None) -> int:
         t1 = time.time()
         out = transfer_fold(subset(trials, ~held), subset(trials, held & calib),
                             subset(trials, held & ~calib), default_model_factories()["ensemble"],
-                            params, METHODS, HEADLINE_WINDOW, HEADLINE_WINDOW, args.seed + k,
+                            params, methods, window, window, args.seed + k,
                             log=lambda m: print(m, flush=True))
         per_subject.update(out)
         print(f"fold {k + 1}/{len(folds)} ({len(out)} subjects) {time.time() - t1:.0f} s", flush=True)
         results = summarise(per_subject, trials.classes)
         results.update(folds=[f.name for f in folds], folds_run=sorted(wanted), seed=args.seed,
-                       window=HEADLINE_WINDOW, calibration_run=args.calibration_run,
+                       window=window, tmin=args.tmin, tmax=args.tmax, methods=list(methods),
+                       calibration_run=args.calibration_run,
                        ensemble_params=params, wall_seconds=round(time.time() - t0, 1),
                        command="python -m research.decoder.transfer_calibration " + " ".join(argv if argv is not None else sys.argv[1:]))
         (args.out / "results.json").write_text(json.dumps(results, indent=1))

@@ -30,7 +30,10 @@ from brave_sim.progress import tasks_of
 PROTOCOLS = ("within", "loso", "holdout")
 #: Nets beside the paper's members, each scored alone like them (trained as the ensemble's).
 EXTRA_NETS = ("eegnet", "bplstm")
-ALL_MODELS = ("ensemble",) + MEMBER_NAMES + EXTRA_NETS + ("csp_lda", "ts_lr")
+ALL_MODELS = ("ensemble",) + MEMBER_NAMES + EXTRA_NETS + ("csp_lda", "ts_lr", "fb_ts")
+#: `fb_ts`'s filter bank over the imagery band (Hz): the whole band and mu, low and high beta,
+#: one FFT band covariance each (brave_sim.decode.models.tangent.band_covariances)
+FILTER_BANK = ((8.0, 30.0), (8.0, 13.0), (13.0, 20.0), (20.0, 30.0))
 #: What `brave eval` scores unless --models says otherwise: EEGNet is a baseline to beat.
 DEFAULT_MODELS = ("ensemble",) + MEMBER_NAMES + ("eegnet", "csp_lda", "ts_lr")
 
@@ -78,7 +81,18 @@ def default_model_factories() -> dict[str, ModelFactory]:
         **{name: _member_factory(name) for name in MEMBER_NAMES + EXTRA_NETS},
         "csp_lda": lambda sfreq, ch_names, seed, **p: make_csp_lda(**p),
         "ts_lr": lambda sfreq, ch_names, seed, **p: make_ts_lr(seed=seed, **p),
+        "fb_ts": _filter_bank_ts,
     }
+
+
+def _filter_bank_ts(sfreq, ch_names, seed, **params):
+    """A filter-bank tangent space: FILTER_BANK's band covariances, each in its tangent space at
+    the cohort's mean, concatenated into one strongly regularised logistic regression (C 0.01,
+    the development table's best of 0.1 / 0.01; docs/evaluation.md)."""
+    from brave_sim.decode.models.tangent import TangentSpaceClassifier
+
+    return TangentSpaceClassifier(**{"sfreq": sfreq, "bands": FILTER_BANK, "C": 0.01,
+                                     "random_state": seed, **params})
 
 
 def _accepts(fn, name: str) -> bool:

@@ -66,6 +66,8 @@ def test_bundles_refuse_members_they_cannot_hold(three_subjects, tmp_path):
 
     X, y, groups, _ = three_subjects
     ens = BraveEnsemble(members=("csp", "rf"), n_estimators=5, cv=2).fit(X, y, groups=groups)
+    save_bundle(ens, tmp_path / "ok")  # every registered member is bundled now, csp included
+    ens.members_["svm"] = ens.members_.pop("csp")  # a member no bundle knows how to hold
     with pytest.raises(BraveError, match="cannot be saved in a bundle"):
         save_bundle(ens, tmp_path / "b")
     assert not (tmp_path / "b").exists()

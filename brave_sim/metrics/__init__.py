@@ -17,7 +17,7 @@ _EXPORTS = {
     "false_movements_per_min": "decisions", "movement_recall": "decisions",
     "mutual_information_bits": "decisions", "mutual_information_itr": "decisions",
     "pooled_itr": "decisions",
-    "bootstrap_interval": "episode", "finite_median": "episode", "cumulative_accuracy": "episode",
+    "bootstrap_interval": "episode", "finite_median": "episode", "finite_values": "episode", "cumulative_accuracy": "episode",
     "independent_decisions": "episode", "information_transfer_rate": "episode",
     "overshoot": "episode", "path_efficiency": "episode", "resample_curve": "episode",
     "wilson_interval": "episode", "wolpaw_bits": "episode", "trial_vote": "decisions",

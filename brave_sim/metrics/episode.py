@@ -17,17 +17,22 @@ from scipy import stats
 
 
 # ---------------------------------------------------------------- confidence intervals
-def finite_median(values, empty=None):
-    """The median of the finite numbers among `values` (None, NaN and non-numbers left out);
-    `empty` when there are none."""
-    vals = []
+def finite_values(values) -> list[float]:
+    """The finite numbers among `values` as floats (None, NaN, inf and non-numbers left out)."""
+    out = []
     for v in values:
         try:
             f = float(v)
         except (TypeError, ValueError):
             continue
         if math.isfinite(f):
-            vals.append(f)
+            out.append(f)
+    return out
+
+
+def finite_median(values, empty=None):
+    """The median of the finite numbers among `values` (finite_values); `empty` when there are none."""
+    vals = finite_values(values)
     return float(np.median(vals)) if vals else empty
 
 

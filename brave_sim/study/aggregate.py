@@ -9,24 +9,12 @@ import numpy as np
 
 from brave_sim.control.travel import decoder_share
 from brave_sim.metrics.decisions import pooled_itr
-from brave_sim.metrics.episode import bootstrap_interval, finite_median, wilson_interval
+from brave_sim.metrics.episode import bootstrap_interval, finite_median, finite_values, wilson_interval
 from brave_sim.study.session import pooled_hitl_gain
 
 
-def _finite(values) -> list[float]:
-    out = []
-    for v in values:
-        try:
-            f = float(v)
-        except (TypeError, ValueError):
-            continue
-        if math.isfinite(f):
-            out.append(f)
-    return out
-
-
 def _mean(values) -> float:
-    vals = _finite(values)
+    vals = finite_values(values)
     return float(np.mean(vals)) if vals else math.nan
 
 
@@ -46,12 +34,12 @@ def honest_stats(rows: list[dict]) -> dict:
     """Per cell: means over episodes (bootstrap CI of the mean for the MI bit rate and the
     decoder's travel share), the MI bit rate of all the cell's independent decisions pooled
     into one confusion matrix, and the pooled travel share (sum of decoder travel over all)."""
-    itr = _finite(r.get("itr_mi_bits_per_min") for r in rows)
-    share = _finite(r.get("decoder_travel_share") for r in rows)
+    itr = finite_values(r.get("itr_mi_bits_per_min") for r in rows)
+    share = finite_values(r.get("decoder_travel_share") for r in rows)
     counted = [(_confusion(r.get("itr_confusion")), _num(r.get("itr_minutes"))) for r in rows]
     counted = [(c, m) for c, m in counted if c is not None and m is not None]
     pooled = pooled_itr([c for c, _ in counted], [m for _, m in counted])
-    travel = [sum(_finite(r.get(k) for r in rows)) for k in
+    travel = [sum(finite_values(r.get(k) for r in rows)) for k in
               ("decoder_travel_rad", "voice_travel_rad", "pose_travel_rad")]
     itr_ci, share_ci = bootstrap_interval(itr, np.mean), bootstrap_interval(share, np.mean)
     return {
@@ -73,7 +61,7 @@ def honest_stats(rows: list[dict]) -> dict:
 
 
 def _num(value):
-    vals = _finite([value])
+    vals = finite_values([value])
     return vals[0] if vals else None
 
 

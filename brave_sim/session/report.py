@@ -315,13 +315,23 @@ def chance_bound(n_trials: int, n_classes: int, alpha: float = CHANCE_ALPHA) -> 
     return float(stats.binom.ppf(1.0 - alpha, n_trials, 1.0 / n_classes) / n_trials)
 
 
+def _csp_lda_predictions(epochs, y, seed: int, smallest: int) -> np.ndarray:
+    """One cross-validated CSP+LDA prediction per trial: stratified k-fold (shuffled, `seed`),
+    k = CV_FOLDS or the smallest class's trial count if fewer."""
+    from sklearn.model_selection import StratifiedKFold, cross_val_predict
+
+    from brave_sim.decode.models.baselines import make_csp_lda
+
+    X = epochs.get_data(copy=False).astype(np.float64)
+    cv = StratifiedKFold(n_splits=min(CV_FOLDS, smallest), shuffle=True, random_state=seed)
+    return cross_val_predict(make_csp_lda(n_components=min(6, X.shape[1])), X, y, cv=cv)
+
+
 def cross_validated_accuracy(raw, seed: int = 0) -> dict:
     """Stratified k-fold CSP+LDA (brave_sim.decode.models.baselines.make_csp_lda) on the trials of a
     calibration recording: one prediction per trial, the confusion matrix and its accuracy."""
     from sklearn.metrics import confusion_matrix
-    from sklearn.model_selection import StratifiedKFold, cross_val_predict
 
-    from brave_sim.decode.models.baselines import make_csp_lda
     from brave_sim.metrics.episode import wilson_interval
 
     epochs, y = _mi_trials(raw)
@@ -331,9 +341,7 @@ def cross_validated_accuracy(raw, seed: int = 0) -> dict:
         raise _Missing("Cross-validation needs two classes with at least two trials each; the "
                        f"recording has {', '.join(f'{c} x{int(np.sum(y == c))}' for c in labels)}.")
     folds = min(CV_FOLDS, smallest)
-    X = epochs.get_data(copy=False).astype(np.float64)
-    cv = StratifiedKFold(n_splits=folds, shuffle=True, random_state=seed)
-    predicted = cross_val_predict(make_csp_lda(n_components=min(6, X.shape[1])), X, y, cv=cv)
+    predicted = _csp_lda_predictions(epochs, y, seed, smallest)
     correct = int(np.sum(predicted == y))
     low, high = wilson_interval(correct, len(y))
     return {"labels": labels, "confusion": confusion_matrix(y, predicted, labels=labels),
@@ -366,13 +374,9 @@ def _accuracy_section(report, title, raw) -> None:
     _add_figure(report, fig, title, caption)
 
 
-def _cv_accuracy(raw, band, tmin: float, tmax: float, picks, seed: int = 0) -> tuple[float, int]:
-    """Left-vs-right CSP+LDA, stratified k-fold as `cross_validated_accuracy`: (accuracy, trials)."""
-    from sklearn.model_selection import StratifiedKFold, cross_val_predict
-
-    from brave_sim.decode.models.baselines import make_csp_lda
-
-    filtered = raw.copy().filter(*band, verbose="error")
+def _cv_accuracy(filtered, tmin: float, tmax: float, picks, seed: int = 0) -> tuple[float, int]:
+    """Left-vs-right CSP+LDA on an already band-passed recording, cross-validated as
+    `cross_validated_accuracy`: (accuracy, trials)."""
     epochs = _epochs(filtered, tmin, tmax, classes=("left", "right"), picks=list(picks))
     inverse = {v: k for k, v in epochs.event_id.items()}
     y = np.array([inverse[e] for e in epochs.events[:, 2]])
@@ -380,10 +384,7 @@ def _cv_accuracy(raw, band, tmin: float, tmax: float, picks, seed: int = 0) -> t
     if len(set(y)) < 2 or smallest < 2:
         raise _Missing("The audit needs at least two left and two right trials; the recording has "
                        f"{int(np.sum(y == 'left'))} left and {int(np.sum(y == 'right'))} right.")
-    X = epochs.get_data(copy=False).astype(np.float64)
-    cv = StratifiedKFold(n_splits=min(CV_FOLDS, smallest), shuffle=True, random_state=seed)
-    predicted = cross_val_predict(make_csp_lda(n_components=min(6, X.shape[1])), X, y, cv=cv)
-    return float(np.mean(predicted == y)), len(y)
+    return float(np.mean(_csp_lda_predictions(epochs, y, seed, smallest) == y)), len(y)
 
 
 def calibration_audit(raw, seed: int = 0) -> dict:
@@ -395,7 +396,7 @@ def calibration_audit(raw, seed: int = 0) -> dict:
     chance bound (a small calibration cannot show 0.56 is not chance)."""
     import mne
 
-    from brave_sim.decode.evaluation.audit import OCULAR_LIMIT, SLOW_BAND, TIME_WINDOWS, ocular_channels
+    from brave_sim.decode.evaluation.audit import OCULAR_LIMIT, SLOW_BAND, TIME_WINDOWS, ocular_channels, verdict
 
     eeg = [raw.ch_names[i] for i in mne.pick_types(raw.info, eeg=True)]
     ocular, kind = ocular_channels(eeg)
@@ -403,22 +404,27 @@ def calibration_audit(raw, seed: int = 0) -> dict:
         raise _Missing("The montage has none of the ocular (Fp1, Fp2, F7, F8) or frontal channels, "
                        "so the eyes cannot be audited; the other sections stand.")
     trial_s = _trial_seconds(raw)
-    full, n = _cv_accuracy(raw, MI_BAND, MI_WINDOW_START_S, trial_s, eeg, seed)
+    imagery = raw.copy().filter(*MI_BAND, verbose="error")  # each band filtered once
+    slow = raw.copy().filter(*SLOW_BAND, verbose="error")
+    full, n = _cv_accuracy(imagery, MI_WINDOW_START_S, trial_s, eeg, seed)
     out = {"trials": n, "ocular_channels": list(ocular), "ocular_kind": kind, "all": full,
-           "ocular_only": _cv_accuracy(raw, MI_BAND, MI_WINDOW_START_S, trial_s, ocular, seed)[0],
-           "below_4hz": _cv_accuracy(raw, SLOW_BAND, MI_WINDOW_START_S, trial_s, eeg, seed)[0],
+           "ocular_only": _cv_accuracy(imagery, MI_WINDOW_START_S, trial_s, ocular, seed)[0],
+           "below_4hz": _cv_accuracy(slow, MI_WINDOW_START_S, trial_s, eeg, seed)[0],
            "windows_s": [], "time_all": [], "time_ocular": []}
     for a, b in TIME_WINDOWS:
         b = min(b, trial_s)
         if b - a < 0.3:
             continue
         out["windows_s"].append((a, b))
-        out["time_all"].append(_cv_accuracy(raw, MI_BAND, a, b, eeg, seed)[0])
-        out["time_ocular"].append(_cv_accuracy(raw, MI_BAND, a, b, ocular, seed)[0])
+        out["time_all"].append(_cv_accuracy(imagery, a, b, eeg, seed)[0])
+        out["time_ocular"].append(_cv_accuracy(imagery, a, b, ocular, seed)[0])
     out["bound"] = max(OCULAR_LIMIT, chance_bound(n, 2))
-    judged = [out["ocular_only"]] + [acc for (a, b), acc in zip(out["windows_s"], out["time_ocular"])
-                                     if b > MI_WINDOW_START_S + 1e-9]
-    out["ocular_max"] = max(judged)
+    # the windows judged are the evaluation audit's: the ocular-only score and every ocular window
+    # that reaches past the imagery span's start
+    judged = verdict({"ocular_only": {"accuracy": out["ocular_only"]},
+                      "time": {"windows_s": out["windows_s"], "ocular": out["time_ocular"]}},
+                     tmin=MI_WINDOW_START_S)
+    out["ocular_max"] = judged["ocular_max"]
     out["reads_eyes"] = bool(out["ocular_max"] > out["bound"])
     return out
 

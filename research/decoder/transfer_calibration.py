@@ -25,7 +25,7 @@ def load_cohort_trials(tmin: float = 0.0, tmax: float | None = None):
     from brave_sim.decode.evaluation.datasets import TrialSet, expand_paths, load_trials
     from brave_sim.paths import shared_data_dir
 
-    span = "" if (tmin, tmax) == (0.0, None) else f"_{tmin:g}_{tmax:g}"
+    span = "" if (tmin, tmax) == (0.0, None) else f"_{tmin:g}_{'end' if tmax is None else format(tmax, 'g')}"
     cache = Path(os.environ.get("TMPDIR", "/tmp")) / f"brave_transfer_eegmmidb16_8_30{span}.npz"
     if not cache.exists():
         ts = load_trials(expand_paths([shared_data_dir() / "eeg" / "eegmmidb16"]), "T1=left,T2=right",

@@ -225,6 +225,8 @@ def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHA
     the files read."""
     from brave_sim.progress import tasks_of
 
+    if eog not in ("keep", "regress", "ica"):
+        raise BraveError(f"eog={eog!r} is none of 'keep', 'regress', 'ica'.")
     if isinstance(event_map, str):
         event_map = parse_event_map(event_map)
     files = expand_paths(paths)
@@ -233,8 +235,6 @@ def load_trials(paths, event_map: dict[str, str] | str, ch_names=CYTON_DAISY_CHA
     task = tasks_of(progress).task(len(files), "reading recordings")
     for path in files:
         task.update(f"reading {path.name}")
-        if eog not in ("keep", "regress", "ica"):
-            raise BraveError(f"eog={eog!r} is none of 'keep', 'regress', 'ica'.")
         raw = read_recording(path, ch_names=ch_names, sfreq=sfreq)
         if eog == "ica":
             from brave_sim.decode.evaluation.audit import ocular_ica, remove_ocular_ica

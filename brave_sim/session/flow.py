@@ -91,30 +91,30 @@ def cohort_fits(folder: SessionFolder, opts: SessionOptions) -> dict | None:
 CUE_SPARE_S = 0.3
 
 
-def check_trial_length(folder: SessionFolder, opts: SessionOptions) -> None:
+def check_trial_length(cohort: dict | None, classes, opts: SessionOptions) -> None:
     """One sentence (before any recording) when the cue is too short for the cohort bundle the
-    session will adapt: it decodes from its `tmin` after the cue, in windows of `window` samples."""
-    manifest = cohort_fits(folder, opts)
-    if manifest is None:
-        return
-    need = round(float(manifest.get("tmin") or 0.0) + int(manifest["window"]) / float(manifest["sfreq"])
-                 + CUE_SPARE_S, 2)
+    session will adapt (`cohort`: its manifest where it fits, and `classes` are its own, as the
+    train step adapts it): it decodes from its `tmin` after the cue, in `window`-sample windows."""
+    if cohort is None or sorted(cohort["classes"]) != sorted(classes):
+        return  # no cohort to adapt: the decoder is trained from scratch on what is recorded
+    tmin, window_s = float(cohort.get("tmin") or 0.0), int(cohort["window"]) / float(cohort["sfreq"])
+    need = round(tmin + window_s + CUE_SPARE_S, 2)
     if opts.trial_s + 1e-9 < need:
         raise BraveError(f"--trial-s {opts.trial_s:g} is too short for the cohort bundle "
-                         f"{opts.cohort_bundle.name}, which decodes from {float(manifest.get('tmin') or 0):g} s "
-                         f"after the cue in {int(manifest['window']) / float(manifest['sfreq']):g} s windows: "
-                         f"cue at least {need:g} s (or train from scratch with --cohort none).")
+                         f"{opts.cohort_bundle.name}, which decodes from {tmin:g} s after the cue in "
+                         f"{window_s:g} s windows: cue at least {need:g} s (or train from scratch with "
+                         "--cohort none).")
 
 
-def session_classes(folder: SessionFolder, opts: SessionOptions) -> tuple[str, ...]:
-    """The classes to cue: --classes, else the cohort's where it fits, else left/right/idle."""
+def session_classes(opts: SessionOptions, cohort: dict | None) -> tuple[str, ...]:
+    """The classes to cue: --classes, else the cohort's (`cohort`: its manifest where it fits, see
+    `cohort_fits`), else left/right/idle."""
     if opts.classes:
         classes = tuple(c.strip() for c in opts.classes.split(",") if c.strip())
         if len(classes) < 2 or len(set(classes)) != len(classes):
             raise BraveError(f"--classes {opts.classes!r} must name at least two different classes.")
         return classes
-    manifest = cohort_fits(folder, opts)
-    return tuple(manifest["classes"]) if manifest else SCRATCH_CLASSES
+    return tuple(cohort["classes"]) if cohort else SCRATCH_CLASSES
 
 
 def _record(folder: SessionFolder, step: str, opts: SessionOptions, n_trials: int, seed: int,
@@ -175,8 +175,9 @@ def calibrate(folder: SessionFolder, opts: SessionOptions, log=print, progress=N
     def work():
         from brave_sim.session.recorder import bids_label, save_bids
 
-        classes = session_classes(folder, opts)
-        check_trial_length(folder, opts)
+        cohort = cohort_fits(folder, opts)  # verified once for both
+        classes = session_classes(opts, cohort)
+        check_trial_length(cohort, classes, opts)
         raw, out, fif = _record(folder, "calibrate", opts, opts.trials, opts.seed, classes, log,
                                 progress)
         bids = save_bids(raw, out / "bids", subject=bids_label(folder.name), session="01",

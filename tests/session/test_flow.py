@@ -12,6 +12,7 @@ import pytest
 
 from brave_sim.cli import main
 from brave_sim.decode.bundle import load_bundle
+from brave_sim.errors import BraveError
 from brave_sim.session.calibration import record_calibration
 from brave_sim.interfaces import CYTON_DAISY_CHANNELS
 from brave_sim.session.folder import SessionFolder
@@ -210,3 +211,16 @@ def test_a_cue_too_short_for_the_cohort_is_one_sentence_before_any_recording(tmp
     err = capsys.readouterr().err
     assert "--trial-s 2 is too short" in err and "at least 3 s" in err and "Traceback" not in err
     assert not (folder.step_dir("calibrate") / "raw.fif").exists()
+
+
+def test_the_cue_length_check_applies_only_when_the_cohort_will_be_adapted():
+    """Classes other than the cohort's train a decoder from scratch, which needs no cohort window."""
+    from brave_sim.session.flow import check_trial_length
+    from brave_sim.session.options import SessionOptions
+
+    cohort = {"classes": ["left", "right"], "tmin": 1.5, "window": 150, "sfreq": 125.0}
+    opts = SessionOptions(trial_s=2.0)
+    check_trial_length(cohort, ("left", "right", "idle"), opts)   # from scratch: no sentence
+    check_trial_length(None, ("left", "right"), opts)             # no cohort fits: none either
+    with pytest.raises(BraveError, match="at least 3 s"):
+        check_trial_length(cohort, ("right", "left"), opts)

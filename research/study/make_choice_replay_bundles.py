@@ -28,9 +28,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 EVENTS = {"T1": "left", "T2": "right", "T0": "idle"}
 BAND = (8.0, 30.0)
 TMIN_S = 1.5
-#: the loop's decision window (s): the selection's evidence counts from the first window that
-#: holds nothing before tmin
-WINDOW_S = 1.2
 
 
 def subject_list(text: str) -> list[str]:
@@ -64,7 +61,6 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     report_file = args.out / "bundles.json"
     report = json.loads(report_file.read_text()) if report_file.exists() else {}
-    dead_s = round(args.tmin + WINDOW_S, 6)
     for subject in subject_list(args.subjects):
         t0 = time.perf_counter()
         path = args.out / subject
@@ -82,8 +78,10 @@ def main(argv=None) -> int:
         decoder = OnlineDecoder.from_bundle(path)
         streamed = stream_session(decoder, calibration, event_map=EVENTS)
         pick = write_operating_point(path, tradeoff(streamed), args.rest_false, chosen_on="R08")
-        block = write_selection(path, streamed, decoder.window / float(calibration.info["sfreq"]),
-                                dead_s=dead_s, imagery_from_s=dead_s, chosen_on="R08")
+        window_s = decoder.window / float(calibration.info["sfreq"])
+        dead_s = round(args.tmin + window_s, 6)  # evidence from the first window holding nothing before tmin
+        block = write_selection(path, streamed, window_s, dead_s=dead_s, imagery_from_s=dead_s,
+                                chosen_on="R08")
         report[subject] = {"threshold": pick["threshold"], "offline": block["offline"],
                            "seconds": round(time.perf_counter() - t0, 1)}
         print(subject, json.dumps(report[subject]), flush=True)

@@ -228,7 +228,11 @@ def spec_augment(x, rng: np.random.Generator, n_freq: int = 2, max_f: int = 7, n
     return torch.where(mask, mean.expand_as(x), x)
 
 
-def train_net(feats: dict, epochs: int, scale: float, seed: int, batch: int = 128, lr: float = 5e-3):
+def train_net(feats: dict, epochs: int, scale: float, seed: int, batch: int = 128, lr: float = 5e-3,
+              checkpoint: Path | None = None):
+    """Train with a checkpoint after every epoch (model, optimiser, schedule and both random
+    states), so a long schedule on one core that is stopped resumes where it stood and ends
+    with the same weights as an uninterrupted run."""
     import torch
 
     from research.voice._bcresnet import BCResNet
@@ -248,7 +252,17 @@ def train_net(feats: dict, epochs: int, scale: float, seed: int, batch: int = 12
     loss_fn = torch.nn.CrossEntropyLoss(weight=weight / weight.mean(), label_smoothing=0.05)
     xva = torch.from_numpy(feats["xva"].astype(np.float32))
     t0 = time.perf_counter()
-    for epoch in range(epochs):
+    start = 0
+    if checkpoint is not None and checkpoint.exists():
+        state = torch.load(checkpoint, weights_only=False)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["opt"])
+        sched.load_state_dict(state["sched"])
+        rng.bit_generator.state = state["numpy_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        start = state["epoch"]
+        print(f"resumed after epoch {start} from {checkpoint}", flush=True)
+    for epoch in range(start, epochs):
         model.train()
         order = rng.permutation(n)
         copy = rng.integers(0, n_copies, n)   # each row: the clean copy or one augmented copy
@@ -268,6 +282,12 @@ def train_net(feats: dict, epochs: int, scale: float, seed: int, batch: int = 12
             pred = torch.cat([model(xva[j:j + 1024]) for j in range(0, len(xva), 1024)]).argmax(1).numpy()
         print(f"epoch {epoch + 1}/{epochs} loss {total / n:.3f} val argmax acc {np.mean(pred == feats['yva']):.3f} "
               f"({time.perf_counter() - t0:.0f} s)", flush=True)
+        if checkpoint is not None:
+            tmp = checkpoint.with_suffix(".tmp")
+            torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
+                        "numpy_rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                        "epoch": epoch + 1}, tmp)
+            tmp.replace(checkpoint)
     return model.eval()
 
 
@@ -390,7 +410,7 @@ def main(argv=None) -> int:
         model.load_state_dict(torch.load(weights))
         model.eval()
     else:
-        model = train_net(feats, a.epochs, a.scale, a.seed)
+        model = train_net(feats, a.epochs, a.scale, a.seed, checkpoint=weights.with_suffix(".ckpt"))
         torch.save(model.state_dict(), weights)
     cal = calibrate(val_probabilities(model, feats), feats, classes, a.target_fa, a.hold_dev_other)
     print(json.dumps(cal, indent=1), flush=True)

@@ -59,3 +59,31 @@ def test_calibration_picks_the_lowest_threshold_within_both_budgets():
     cal = calibrate(np.array(p), feats, classes, 0.01)
     assert 0.6 < cal["chosen"]["threshold"] <= 0.805       # lets one of 100 through: 1 %, not 2 %
     assert cal["chosen"]["fa_unknown"] == pytest.approx(0.01) and cal["chosen"]["right"] == 1.0
+
+
+def test_a_stopped_run_resumes_from_its_checkpoint_to_the_same_weights(tmp_path, monkeypatch, capsys):
+    from research.voice.train_bcresnet import train_net
+
+    rng = np.random.default_rng(0)
+    n_cls = len(classes_of())
+    feats = {"xtr": rng.standard_normal((2, 24, 40, 98)).astype(np.float16),
+             "ytr": rng.integers(0, n_cls, 24), "xva": rng.standard_normal((6, 40, 98)).astype(np.float16),
+             "yva": rng.integers(0, n_cls, 6)}
+    straight = train_net(feats, 3, 0.5, 0, batch=8)
+    ckpt = tmp_path / "run.ckpt"
+    real_save, saves = torch.save, []
+
+    def killed_while_saving_epoch_2(obj, path, *a, **k):     # the run dies after epoch 1's checkpoint
+        saves.append(path)
+        if len(saves) == 2:
+            raise KeyboardInterrupt
+        real_save(obj, path, *a, **k)
+    monkeypatch.setattr(torch, "save", killed_while_saving_epoch_2)
+    with pytest.raises(KeyboardInterrupt):
+        train_net(feats, 3, 0.5, 0, batch=8, checkpoint=ckpt)
+    monkeypatch.setattr(torch, "save", real_save)
+    assert torch.load(ckpt, weights_only=False)["epoch"] == 1
+    resumed = train_net(feats, 3, 0.5, 0, batch=8, checkpoint=ckpt)
+    assert "resumed after epoch 1" in capsys.readouterr().out
+    for k, v in straight.state_dict().items():
+        torch.testing.assert_close(resumed.state_dict()[k], v)

@@ -1,7 +1,7 @@
 """End of speech -> command through a real sound server (not a test): the live microphone path.
 
     .venv/bin/python benchmarks/bench_voice_live.py [--clips 40] [--gap 1.2] [--backend NAME]
-                                                    [--early-fire-frames K] [--repeat]
+                                                    [--early-fire-frames K] [--repeat] [--early-threshold T]
 
 A private PulseAudio with a null sink (tests.helpers.soundserver) stands in for the room: each
 clip is written into the sink through one pacat pipe kept open, so the moment it is handed to
@@ -67,6 +67,8 @@ def main() -> int:
     p.add_argument("--early-fire-frames", type=int, default=None,
                    help="Endpointer.early_fire_frames (0: endpointed only; default: listener.EARLY_FIRE_FRAMES)")
     p.add_argument("--repeat", action="store_true", help="Endpointer(early_fire_repeat=True)")
+    p.add_argument("--early-threshold", type=float, default=None,
+                   help="Endpointer.early_fire_threshold (default: listener.EARLY_FIRE_THRESHOLD)")
     a = p.parse_args()
 
     from tests.helpers.soundserver import SoundServer
@@ -86,7 +88,7 @@ def main() -> int:
     clock = WallClock()
     listener = VoiceListener(recognizer, clock).start()
     endpointer = Endpointer(recognizer.vad, early_fire_frames=a.early_fire_frames,
-                            early_fire_repeat=True if a.repeat else None)
+                            early_fire_repeat=True if a.repeat else None, early_fire_threshold=a.early_threshold)
     live = LiveInput(listener.submit, clock, "pulse", endpointer).start()
     player = server.player()
     try:
@@ -124,7 +126,7 @@ def main() -> int:
         own.append(c.latency_s)
         slow.append((c.t - t_speech_end, c.latency_s, word))
     print(f"{len(played)} clips of {len(WORDS)} words (val speakers), back-end {recognizer.backend_name}, "
-          f"early_fire_frames {endpointer.early}{' repeat' if endpointer.repeat else ''}, load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+          f"early_fire_frames {endpointer.early}{' repeat' if endpointer.repeat else ''}, early level {endpointer.early_threshold}, load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"heard right {right}, wrong word {wrong}, missed {missed}, commands after a clip's first {extra}; "
           f"input faults {live.faults}, "
           f"overflows {live.overflows}")

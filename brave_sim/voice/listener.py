@@ -39,6 +39,9 @@ EARLY_FIRE_FRAMES = 1
 #: the Endpointer's default `early_fire_repeat` (a pause's partial again every k silent frames),
 #: chosen by the same rule's second look
 EARLY_FIRE_REPEAT = True
+#: the Endpointer's default `early_fire_threshold` (None: the VAD threshold): for early firing only,
+#: a frame under it counts as pause (docs/voice.md, issue 24 item 6, look 3)
+EARLY_FIRE_THRESHOLD = None
 
 
 @dataclass(frozen=True)
@@ -167,12 +170,15 @@ class Endpointer:
     `early_fire_frames` = k > 0 (under the hangover's frames): each time an open utterance has
     been k frames below the threshold (with `early_fire_repeat`, k, 2k, ... frames), the speech so
     far is also returned, as a partial utterance (`partial=True`, same `key`; the listener's
-    early-firing rule is in the module doc).
+    early-firing rule is in the module doc). `early_fire_threshold` (>= threshold; None: the
+    threshold) is the level under which a frame counts as pause for early firing only, and at or
+    over which it counts as speech in `speech_frames`; the endpoint's hangover keeps `threshold`.
     """
 
     def __init__(self, vad: SileroVAD | None = None, threshold: float = 0.5, hangover_s: float = 0.3,
                  max_utterance_s: float = 3.0, pre_roll_s: float = 0.15,
-                 early_fire_frames: int | None = None, early_fire_repeat: bool | None = None):
+                 early_fire_frames: int | None = None, early_fire_repeat: bool | None = None,
+                 early_fire_threshold: float | None = None):
         self.vad = vad or SileroVAD()
         self.threshold = threshold
         self.hangover = int(hangover_s * SAMPLE_RATE / FRAME)
@@ -182,6 +188,10 @@ class Endpointer:
         if self.early < 0:
             raise ValueError("early_fire_frames must be >= 0")
         self.repeat = EARLY_FIRE_REPEAT if early_fire_repeat is None else bool(early_fire_repeat)
+        early_level = EARLY_FIRE_THRESHOLD if early_fire_threshold is None else early_fire_threshold
+        self.early_threshold = threshold if early_level is None else float(early_level)
+        if not threshold <= self.early_threshold <= 1.0:
+            raise ValueError("early_fire_threshold must lie between the VAD threshold and 1")
         self._count = 0
         self.reset()
 
@@ -193,6 +203,8 @@ class Endpointer:
         self._history: deque[np.ndarray] = deque(maxlen=self.pre_roll)
         self._speech: list[np.ndarray] = []
         self._silent = 0
+        self._quiet = 0          # frames under early_threshold since the last frame at or over it
+        self._loud = False       # the open utterance has had a frame at or over early_threshold
         self._last_speech = 0
 
     def _prob(self, frame: np.ndarray) -> float:
@@ -207,11 +219,15 @@ class Endpointer:
         done = []
         for i in range(n_frames):
             frame = self._buffer[i * FRAME:(i + 1) * FRAME]
-            speech = self._prob(frame) >= self.threshold
+            prob = self._prob(frame)
+            speech = prob >= self.threshold
             if self._speech:
                 self._speech.append(frame)
                 self._silent = 0 if speech else self._silent + 1
-                if speech:
+                loud = prob >= self.early_threshold
+                self._quiet = 0 if loud else self._quiet + 1
+                if loud:
+                    self._loud = True
                     self._last_speech = len(self._speech)
                 ended = self._silent >= self.hangover or len(self._speech) >= self.max_frames
                 if ended or self._early_cut():
@@ -220,11 +236,12 @@ class Endpointer:
                     done.append(Utterance(np.concatenate(self._speech), t_end, key=self._count,
                                           partial=not ended, speech_frames=self._last_speech))
                 if ended:
-                    self._speech, self._silent = [], 0
+                    self._speech, self._silent, self._quiet = [], 0, 0
             elif speech:
                 self._speech = list(self._history) + [frame]
                 self._history.clear()
                 self._count += 1
+                self._loud = prob >= self.early_threshold
                 self._last_speech = len(self._speech)
             else:
                 self._history.append(frame)
@@ -232,9 +249,9 @@ class Endpointer:
         return done
 
     def _early_cut(self) -> bool:
-        if not 0 < self.early < self.hangover or self._silent == 0:
-            return False
-        return self._silent % self.early == 0 if self.repeat else self._silent == self.early
+        if not 0 < self.early < self.hangover or self._quiet == 0 or not self._loud:
+            return False                # a pause follows speech at the early level, not an onset
+        return self._quiet % self.early == 0 if self.repeat else self._quiet == self.early
 
     def flush(self, t_end: float) -> list[Utterance]:
         """End of stream: speech still open becomes a last utterance ending at t_end."""
@@ -242,5 +259,5 @@ class Endpointer:
             return []
         utt = Utterance(np.concatenate(self._speech + [self._buffer]), t_end, key=self._count,
                         speech_frames=self._last_speech)
-        self._speech, self._silent, self._buffer = [], 0, np.zeros(0, np.int16)
+        self._speech, self._silent, self._quiet, self._buffer = [], 0, 0, np.zeros(0, np.int16)
         return [utt]

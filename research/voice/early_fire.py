@@ -9,7 +9,8 @@ utterance it returns decided by VoiceListener.hear (the listener thread's own ru
 outcome is the first command emitted (none: rejected); `extra` counts commands after the first.
 `cut_frames` is, for a command, how many 32 ms frames after the piece's last VAD speech frame
 (Silero over 0.5, the piece alone) the utterance it was heard in was cut. Setting 0 is
-endpointed recognition; `--repeat`: Endpointer(early_fire_repeat=True) for every setting. Recognitions of identical audio are computed once.
+endpointed recognition; `--repeat`: Endpointer(early_fire_repeat=True) for every setting;
+`--early-threshold T`: Endpointer(early_fire_threshold=T) for every setting. Recognitions of identical audio are computed once.
 """
 from __future__ import annotations
 
@@ -49,11 +50,13 @@ class CachedRecognizer:
         return command
 
 
-def stream_piece(recognizer, piece: np.ndarray, frames: int, repeat: bool = False) -> list[tuple[str, float]]:
+def stream_piece(recognizer, piece: np.ndarray, frames: int, repeat: bool = False,
+                 early_threshold: float | None = None) -> list[tuple[str, float]]:
     """(word, cut time in s from the piece's start) of every command the live path emits."""
     lead = int(LEAD_S * SAMPLE_RATE)
     audio = np.concatenate([np.zeros(lead, np.int16), piece, np.zeros(int(TAIL_S * SAMPLE_RATE), np.int16)])
-    endpointer = Endpointer(recognizer.vad, early_fire_frames=frames, early_fire_repeat=repeat)
+    endpointer = Endpointer(recognizer.vad, early_fire_frames=frames, early_fire_repeat=repeat,
+                            early_fire_threshold=early_threshold)
     listener = VoiceListener(recognizer, SimClock())
     utterances = []
     for i in range(0, len(audio), BLOCK):
@@ -74,7 +77,8 @@ def speech_end_s(vad, piece) -> float | None:
     return (speech[-1] + 1) * FRAME / SAMPLE_RATE if len(speech) else None
 
 
-def measure(settings, backend: str = DEFAULT_BACKEND, root: Path | None = None, repeat: bool = False) -> dict:
+def measure(settings, backend: str = DEFAULT_BACKEND, root: Path | None = None, repeat: bool = False,
+            early_threshold: float | None = None) -> dict:
     inner = CommandRecognizer(backend)
     recognizer = CachedRecognizer(inner)
     vocab = inner.vocabulary
@@ -86,7 +90,7 @@ def measure(settings, backend: str = DEFAULT_BACKEND, root: Path | None = None, 
         kind = "command" if clip.folder in vocab else ("noise" if clip.folder == SILENCE else "other")
         end = speech_end_s(inner.vad, piece)
         for k in settings:
-            heard = stream_piece(recognizer, piece, k, repeat)
+            heard = stream_piece(recognizer, piece, k, repeat, early_threshold)
             word = heard[0][0] if heard else None
             right = kind == "command" and word is not None and \
                 (vocab.command(word).kind, vocab.command(word).value) == \
@@ -96,7 +100,8 @@ def measure(settings, backend: str = DEFAULT_BACKEND, root: Path | None = None, 
                             "extra": len(heard) - 1 if heard else 0, "cut_frames": cut})
         if n % 20 == 0:
             print(f"{n}/{len(pieces)} pieces, {time.time() - t0:.0f} s", flush=True)
-    return {"backend": backend, "settings": list(settings), "repeat": repeat, "speakers": "kws_split val",
+    return {"backend": backend, "settings": list(settings), "repeat": repeat, "early_threshold": early_threshold,
+            "speakers": "kws_split val",
             "lead_s": LEAD_S, "tail_s": TAIL_S, "block": BLOCK,
             "summary": {str(k): summarise(rows[k]) for k in settings},
             "rows": {str(k): rows[k] for k in settings}}
@@ -133,9 +138,12 @@ def main() -> int:
     p.add_argument("--frames", default="0,1,2,3,4,5,6")
     p.add_argument("--backend", default=DEFAULT_BACKEND)
     p.add_argument("--repeat", action="store_true", help="Endpointer(early_fire_repeat=True)")
+    p.add_argument("--early-threshold", type=float, default=None,
+                   help="Endpointer(early_fire_threshold=...): the VAD level of a pause for early firing")
     p.add_argument("--out", type=Path, default=None)
     a = p.parse_args()
-    result = measure([int(x) for x in a.frames.split(",")], a.backend, repeat=a.repeat)
+    result = measure([int(x) for x in a.frames.split(",")], a.backend, repeat=a.repeat,
+                     early_threshold=a.early_threshold)
     print(format_summary(result))
     if a.out:
         a.out.parent.mkdir(parents=True, exist_ok=True)

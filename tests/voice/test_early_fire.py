@@ -83,6 +83,58 @@ def test_off_cuts_exactly_the_endpointed_utterances():
         Endpointer(_FrameVAD(), early_fire_frames=-1)
 
 
+class _LevelVAD(_FrameVAD):
+    """A stand-in whose speech probability is a frame's sample value / 1000."""
+
+    class _session:
+        @staticmethod
+        def run(_, feeds):
+            x = feeds["input"][0, -FRAME:]
+            return np.array([[float(x[0]) * 32768.0 / 1000.0]], np.float32), feeds["state"]
+
+
+def _levels(pattern):
+    """'s' probability 1.0, 'm' 0.6 (over the VAD's 0.5), '.' 0."""
+    return np.concatenate([np.full(FRAME, {"s": 1000, "m": 600, ".": 0}[c], np.int16) for c in pattern])
+
+
+def _cut_levels(pattern, early_threshold, k=1, repeat=False):
+    ep = Endpointer(_LevelVAD(), pre_roll_s=0.0, early_fire_frames=k, early_fire_repeat=repeat,
+                    early_fire_threshold=early_threshold)
+    audio = _levels(pattern)
+    return ep.feed(audio, len(audio) / SAMPLE_RATE)
+
+
+def test_a_stricter_early_level_cuts_in_a_tail_the_vad_still_calls_speech():
+    pattern = "sss" + "mmmm" + "." * 12
+    at_vad = _cut_levels(pattern, None)
+    strict = _cut_levels(pattern, 0.8)
+    # at the VAD's own level the tail is speech: the first cut comes one frame after it
+    assert [len(u.samples) // FRAME for u in at_vad] == [8, 16]
+    # at 0.8 the first tail frame is already a pause; speech_frames stop at the last loud frame
+    assert [len(u.samples) // FRAME for u in strict] == [4, 16]
+    assert [u.speech_frames for u in strict] == [3, 3] and [u.speech_frames for u in at_vad] == [7, 7]
+    # the endpoint still waits for the hangover under the VAD's level
+    assert strict[-1].t_end == at_vad[-1].t_end and not strict[-1].partial
+
+
+def test_no_early_cut_before_the_utterance_reaches_the_early_level():
+    utts = _cut_levels("mmm" + "sss" + "." * 12, 0.8, repeat=True)
+    assert [len(u.samples) // FRAME for u in utts if u.partial][0] == 7   # after the loud frames
+    assert all(len(u.samples) // FRAME > 6 for u in utts)
+
+
+def test_the_early_level_at_the_vad_threshold_is_the_default_exactly():
+    pattern = "..ssmm.mss" + "." * 12 + "smm" + "." * 10
+    for repeat in (False, True):
+        base = _cut_levels(pattern, None, repeat=repeat)
+        same = _cut_levels(pattern, 0.5, repeat=repeat)
+        assert [(u.samples.tobytes(), u.t_end, u.partial, u.speech_frames) for u in base] == \
+            [(u.samples.tobytes(), u.t_end, u.partial, u.speech_frames) for u in same]
+    with pytest.raises(ValueError):
+        Endpointer(_LevelVAD(), early_fire_threshold=0.4)
+
+
 class _Scripted:
     """A recogniser that hears a word from the utterance's length in frames (`by_frames`)."""
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brave_sim.errors import BraveError
 from brave_sim.paths import shared_data_dir
 from brave_sim.voice.dataset import SILENCE, list_clips, load_split
 from brave_sim.voice.recognizer import CommandRecognizer
@@ -34,7 +35,8 @@ def opus_round_trip(samples: np.ndarray, rate: int = 16000) -> np.ndarray:
     sf.write(buf, samples, rate, format="OGG", subtype="OPUS", compression_level=COMPRESSION_LEVEL)
     buf.seek(0)
     x, got = sf.read(buf, dtype="int16")
-    assert got == rate
+    if got != rate:
+        raise BraveError(f"the Opus round trip came back at {got} Hz, not {rate} Hz.")
     return np.asarray(x if x.ndim == 1 else x[:, 0], np.int16)
 
 

@@ -5,8 +5,8 @@ Audio arrives as whole utterances (`submit`), from an `Endpointer` that cuts a l
 command carries `latency_s`, the time from the end of the utterance handed over (the endpoint,
 or an early cut) to the command, which is logged.
 
-Early firing (`Endpointer(early_fire_frames=k)`, k > 0): after k frames under the VAD threshold
-within an utterance, the speech so far goes to the listener as a partial utterance. If the
+Early firing (`Endpointer(early_fire_frames=k)`, k > 0): after k frames under the early level
+(`early_fire_threshold`, at or over the VAD threshold) within an utterance, the speech so far goes to the listener as a partial utterance. If the
 recogniser accepts a word there, the command is emitted at once and the utterance is marked
 fired: no more partials of it are recognised, and at its endpoint it is recognised again only if
 speech resumed after the fired cut; that second word is emitted only if it means another command
@@ -40,8 +40,8 @@ EARLY_FIRE_FRAMES = 1
 #: chosen by the same rule's second look
 EARLY_FIRE_REPEAT = True
 #: the Endpointer's default `early_fire_threshold` (None: the VAD threshold): for early firing only,
-#: a frame under it counts as pause (docs/voice.md, issue 24 item 6, look 3)
-EARLY_FIRE_THRESHOLD = None
+#: a frame under it counts as pause; chosen by the rule's third look (docs/voice.md, issue 24 item 6)
+EARLY_FIRE_THRESHOLD = 0.7
 
 
 @dataclass(frozen=True)

@@ -107,7 +107,7 @@ def _cut_levels(pattern, early_threshold, k=1, repeat=False):
 
 def test_a_stricter_early_level_cuts_in_a_tail_the_vad_still_calls_speech():
     pattern = "sss" + "mmmm" + "." * 12
-    at_vad = _cut_levels(pattern, None)
+    at_vad = _cut_levels(pattern, 0.5)
     strict = _cut_levels(pattern, 0.8)
     # at the VAD's own level the tail is speech: the first cut comes one frame after it
     assert [len(u.samples) // FRAME for u in at_vad] == [8, 16]
@@ -124,13 +124,17 @@ def test_no_early_cut_before_the_utterance_reaches_the_early_level():
     assert all(len(u.samples) // FRAME > 6 for u in utts)
 
 
-def test_the_early_level_at_the_vad_threshold_is_the_default_exactly():
-    pattern = "..ssmm.mss" + "." * 12 + "smm" + "." * 10
-    for repeat in (False, True):
-        base = _cut_levels(pattern, None, repeat=repeat)
-        same = _cut_levels(pattern, 0.5, repeat=repeat)
-        assert [(u.samples.tobytes(), u.t_end, u.partial, u.speech_frames) for u in base] == \
-            [(u.samples.tobytes(), u.t_end, u.partial, u.speech_frames) for u in same]
+def test_the_early_level_at_the_vad_threshold_counts_pauses_as_the_endpoint_does():
+    from brave_sim.voice import listener
+
+    pattern = "..ssmm.mss" + "." * 12
+    # at 0.5 every 'm' is speech: cuts one frame into each pause under the VAD's level
+    assert [(len(u.samples) // FRAME, u.partial, u.speech_frames) for u in _cut_levels(pattern, 0.5)] == \
+        [(5, True, 4), (9, True, 8), (17, False, 8)]
+    # the shipped default is the stricter level look 3 chose: the 'm' frames are already pause
+    assert listener.EARLY_FIRE_THRESHOLD == 0.7
+    assert [(len(u.samples) // FRAME, u.partial) for u in _cut_levels(pattern, None)] == \
+        [(3, True), (9, True), (17, False)]
     with pytest.raises(ValueError):
         Endpointer(_LevelVAD(), early_fire_threshold=0.4)
 

@@ -80,6 +80,9 @@ def evidence(items: list[tuple[str, str, object]], name: str, with_default: bool
         h.update(f"{label}|{spk}|".encode())
         h.update(src.tobytes() if isinstance(src, np.ndarray) else str(src).encode())
     cache = CACHE_BCRESNET if space == "bcresnet" else CACHE
+    if space == "bcresnet":     # features of one network: a retrained bcresnet gets its own cache
+        from brave_sim.voice.recognizers.bcresnet import BCRESNET_DIR, META_FILE, NET_FILE
+        h.update(json.loads((BCRESNET_DIR / META_FILE).read_text())["sha256"][NET_FILE].encode())
     path = cache / f"{name}_{h.hexdigest()[:12]}_d{int(with_default)}.npz"
     if not path.exists():
         t0 = time.perf_counter()

@@ -81,13 +81,13 @@ def test_words_outside_the_vocabulary_are_never_answered(val_clips):
 
 
 def test_its_look_is_a_rates_file_a_measured_voice_can_name():
-    """docs/results/voice/bcresnet_test/voice_eval.json (the one look) read as `voice.kind = "measured"`
+    """docs/results/voice/bcresnet_test2/voice_eval.json (the shipped network's look) read as `voice.kind = "measured"`
     reads it: the eight real words at their measured rows, each row a distribution."""
     from pathlib import Path
 
     from brave_sim.sim.voice_model import load_voice_rates
 
-    path = Path(__file__).resolve().parents[2] / "docs/results/voice/bcresnet_test/voice_eval.json"
+    path = Path(__file__).resolve().parents[2] / "docs/results/voice/bcresnet_test2/voice_eval.json"
     assert json.loads(path.read_text())["backend"] == "bcresnet"
     rates = load_voice_rates(path)
     assert set(rates.measured) == {"down", "go", "left", "no", "right", "stop", "up", "yes"}

@@ -7,9 +7,9 @@ or an early cut) to the command, which is logged.
 
 Early firing (`Endpointer(early_fire_frames=k)`, k > 0): after k frames under the early level
 (`early_fire_threshold`, at or over the VAD threshold) within an utterance, the speech so far
-goes to the listener as a partial utterance. If the recogniser accepts a word there, the command is emitted at once and the utterance is marked
-fired: no more partials of it are recognised, and at its endpoint it is recognised again only if
-speech resumed after the fired cut; that second word is emitted only if it means another command
+goes to the listener as a partial utterance. If the recogniser accepts a word there, the command
+is emitted at once and the utterance is marked fired: no more partials of it are recognised, and
+at its endpoint it is recognised again only if speech resumed after the fired cut; that second word is emitted only if it means another command
 than the fired one and the fired one was not `stop`. A rejected partial changes nothing: the
 endpoint recognises the whole utterance as without early firing (or, with `early_fire_repeat`, the
 same pause's next partial, every k frames). k = 0: no partials (the endpointed utterance only).

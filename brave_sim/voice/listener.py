@@ -9,8 +9,9 @@ Early firing (`Endpointer(early_fire_frames=k)`, k > 0): after k frames under th
 (`early_fire_threshold`, at or over the VAD threshold) within an utterance, the speech so far
 goes to the listener as a partial utterance. If the recogniser accepts a word there, the command
 is emitted at once and the utterance is marked fired: no more partials of it are recognised, and
-at its endpoint it is recognised again only if speech resumed after the fired cut; that second word is emitted only if it means another command
-than the fired one and the fired one was not `stop`. A rejected partial changes nothing: the
+at its endpoint it is recognised again only if speech resumed after the fired cut; that second
+word is emitted only if it means another command than the fired one and the fired one was not
+`stop`. A rejected partial changes nothing: the
 endpoint recognises the whole utterance as without early firing (or, with `early_fire_repeat`, the
 same pause's next partial, every k frames). k = 0: no partials (the endpointed utterance only).
 In the listener's thread a partial is skipped when a newer piece of its utterance is waiting.

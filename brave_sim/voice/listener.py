@@ -37,7 +37,7 @@ log = logging.getLogger("brave_sim.voice")
 #: the Endpointer's default `early_fire_frames` (32 ms VAD frames; 0: endpointed utterances only),
 #: chosen by the rule in docs/voice.md (issue 24, item 6) on the development speakers
 EARLY_FIRE_FRAMES = 1
-#: the Endpointer's default `early_fire_repeat` (a pause's partial again every k silent frames),
+#: the Endpointer's default `early_fire_repeat` (a pause's partial again every k frames of pause),
 #: chosen by the same rule's second look
 EARLY_FIRE_REPEAT = True
 #: the Endpointer's default `early_fire_threshold` (None: the VAD threshold): for early firing only,
@@ -52,7 +52,7 @@ class Utterance:
     label: str = ""       # what the simulated user meant to say, if known (for logs)
     key: int | None = None    # the endpointer's number for the utterance (its partials share it)
     partial: bool = False     # an early cut of an utterance still open (Endpointer.early_fire_frames)
-    speech_frames: int = 0    # VAD frames from the start of `samples` to its last speech frame
+    speech_frames: int = 0    # frames from the start of `samples` to its last at the early level
 
 
 class VoiceListener:
@@ -169,11 +169,12 @@ class Endpointer:
     Feed any block size to `feed(samples, t_block_end)`; it returns the utterances that ended in
     that block. Speech starts at a frame over `threshold` and ends after `hangover_s` below it.
     `early_fire_frames` = k > 0 (under the hangover's frames): each time an open utterance has
-    been k frames below the threshold (with `early_fire_repeat`, k, 2k, ... frames), the speech so
-    far is also returned, as a partial utterance (`partial=True`, same `key`; the listener's
-    early-firing rule is in the module doc). `early_fire_threshold` (>= threshold; None: the
-    threshold) is the level under which a frame counts as pause for early firing only, and at or
-    over which it counts as speech in `speech_frames`; the endpoint's hangover keeps `threshold`.
+    been k frames below the early level (with `early_fire_repeat`, k, 2k, ... frames), the speech
+    so far is also returned, as a partial utterance (`partial=True`, same `key`; the listener's
+    early-firing rule is in the module doc). `early_fire_threshold` (>= threshold; None:
+    EARLY_FIRE_THRESHOLD, raised to `threshold` if under it) is that level, under which a frame
+    counts as pause for early firing only and at or over which it counts as speech in
+    `speech_frames`; the endpoint's hangover keeps counting frames under `threshold`.
     """
 
     def __init__(self, vad: SileroVAD | None = None, threshold: float = 0.5, hangover_s: float = 0.3,
@@ -189,10 +190,12 @@ class Endpointer:
         if self.early < 0:
             raise ValueError("early_fire_frames must be >= 0")
         self.repeat = EARLY_FIRE_REPEAT if early_fire_repeat is None else bool(early_fire_repeat)
-        early_level = EARLY_FIRE_THRESHOLD if early_fire_threshold is None else early_fire_threshold
-        self.early_threshold = threshold if early_level is None else float(early_level)
-        if not threshold <= self.early_threshold <= 1.0:
-            raise ValueError("early_fire_threshold must lie between the VAD threshold and 1")
+        if early_fire_threshold is None:     # the default level, never under this VAD threshold
+            self.early_threshold = max(threshold, EARLY_FIRE_THRESHOLD or threshold)
+        else:
+            self.early_threshold = float(early_fire_threshold)
+            if not threshold <= self.early_threshold <= 1.0:
+                raise ValueError("early_fire_threshold must lie between the VAD threshold and 1")
         self._count = 0
         self.reset()
 

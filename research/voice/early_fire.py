@@ -100,7 +100,8 @@ def measure(settings, backend: str = DEFAULT_BACKEND, root: Path | None = None, 
                             "extra": len(heard) - 1 if heard else 0, "cut_frames": cut})
         if n % 20 == 0:
             print(f"{n}/{len(pieces)} pieces, {time.time() - t0:.0f} s", flush=True)
-    return {"backend": backend, "settings": list(settings), "repeat": repeat, "early_threshold": early_threshold,
+    level = Endpointer(inner.vad, early_fire_threshold=early_threshold).early_threshold   # None resolved
+    return {"backend": backend, "settings": list(settings), "repeat": repeat, "early_threshold": level,
             "speakers": "kws_split val",
             "lead_s": LEAD_S, "tail_s": TAIL_S, "block": BLOCK,
             "summary": {str(k): summarise(rows[k]) for k in settings},

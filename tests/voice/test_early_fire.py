@@ -124,6 +124,29 @@ def test_no_early_cut_before_the_utterance_reaches_the_early_level():
     assert all(len(u.samples) // FRAME > 6 for u in utts)
 
 
+def test_the_early_level_at_the_vad_threshold_cuts_where_the_vad_pauses_do():
+    """Level = threshold is look 2's endpointer: every cut where the VAD's own silence count says."""
+    pattern = "..ssmm.mss" + "." * 12 + "smm" + "." * 10 + "ss..s" + "." * 9
+    for k, repeat in ((1, False), (1, True), (2, True), (3, False)):
+        utts = _cut_levels(pattern, 0.5, k=k, repeat=repeat)
+        speech = [c != "." for c in pattern]
+        expect, start, silent, last = [], None, 0, 0
+        for i, sp in enumerate(speech):            # the old rule, restated on the pattern
+            if start is None:
+                if sp:
+                    start, silent, last = i, 0, i + 1
+                continue
+            silent = 0 if sp else silent + 1
+            last = i + 1 if sp else last
+            ended = silent >= 9
+            early = 0 < silent and (silent % k == 0 if repeat else silent == k)
+            if ended or early:
+                expect.append((i + 1 - start, not ended, last - start))
+            if ended:
+                start = None
+        assert [(len(u.samples) // FRAME, u.partial, u.speech_frames) for u in utts] == expect
+
+
 def test_the_early_level_at_the_vad_threshold_counts_pauses_as_the_endpoint_does():
     from brave_sim.voice import listener
 
@@ -227,6 +250,8 @@ def test_a_real_stop_fires_before_the_hangover_and_once(default_recognizer, val_
             continue                       # the partial was rejected here: the endpoint heard it
         endpoint = off[0][0]
         assert c.word == "stop" and u.key == endpoint.key
-        assert endpoint.t_end - u.t_end == pytest.approx((9 - K) * FRAME / SAMPLE_RATE)
+        # at least the hangover less K frames early (more where the early level, 0.7, ends the
+        # word before the VAD's 0.5 does)
+        assert endpoint.t_end - u.t_end >= (9 - K) * FRAME / SAMPLE_RATE - 1e-9
         return
     pytest.fail("no development stop clip of 10 fired early")

@@ -28,9 +28,11 @@ def test_the_opus_round_trip_keeps_length_and_sound_but_is_lossy(val_clips):
 
 
 def test_measure_counts_both_codecs_on_the_same_clips(val_clips):
-    clips = [c for c in val_clips if c.folder in ("yes", "off")][:6]
+    clips = [c for c in val_clips if c.folder == "yes"][:3] + [c for c in val_clips if c.folder == "off"][:3]
     res = measure(CommandRecognizer("bcresnet"), clips)
     assert res["clips"] == 6
     assert res["wav"]["command_words"] + res["wav"]["other_speech"] == 6
-    assert res["wav"]["command_words"] == res["opus"]["command_words"]
-    assert res["answer_changed"] == len(res["changed"])
+    assert res["wav"]["command_words"] == res["opus"]["command_words"] == 3
+    # the shipped network hears real `yes` of these speakers through either codec, and no `off`
+    assert res["wav"]["right"] >= 2 and res["opus"]["right"] >= 2
+    assert res["wav"]["false_accepts"] + res["opus"]["false_accepts"] <= 1

@@ -20,7 +20,7 @@ import numpy as np
 
 from brave_sim.errors import BraveError
 from brave_sim.paths import shared_data_dir
-from brave_sim.voice.dataset import SILENCE, list_clips, load_split
+from brave_sim.voice.dataset import SILENCE, load_split, tuning_pieces
 from brave_sim.voice.recognizer import CommandRecognizer
 from brave_sim.voice.recognizers import KWS_SPLIT
 
@@ -40,14 +40,12 @@ def opus_round_trip(samples: np.ndarray, rate: int = 16000) -> np.ndarray:
     return np.asarray(x if x.ndim == 1 else x[:, 0], np.int16)
 
 
-def measure(recognizer: CommandRecognizer, clips) -> dict:
-    """Per codec: command words right, other-speech false accepts; clips whose answer changes."""
-    from brave_sim.voice._audio import read_wav
-
+def measure(recognizer: CommandRecognizer, pieces) -> dict:
+    """Per codec: command words right, other-speech false accepts; clips whose answer changes.
+    `pieces`: (clip, its WAV samples), as `dataset.tuning_pieces` gives them."""
     commands = set(recognizer.vocabulary.words)
     rows = []
-    for c in clips:
-        wav = read_wav(c.path)
+    for c, wav in pieces:
         heard = []
         for audio in (wav, opus_round_trip(wav)):
             cmd = recognizer.recognize(audio)
@@ -76,12 +74,12 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=None)
     a = p.parse_args(argv)
     root = a.data or shared_data_dir() / "speech"
-    val = set(load_split(KWS_SPLIT)["speakers"]["val"])
-    clips = [c for c in list_clips(root) if c.folder != SILENCE and c.speaker in val and c.word]
+    val = load_split(KWS_SPLIT)["speakers"]["val"]
+    pieces = [(c, x) for c, x in tuning_pieces(root, val) if c.folder != SILENCE]   # speech, not noise
     rec = CommandRecognizer(a.backend, model_dir=a.model_dir)
     res = {"backend": a.backend, "model_dir": str(a.model_dir) if a.model_dir else None,
-           "speakers": len(val), "other_speech_folders": sorted({c.folder for c in clips} - set(rec.vocabulary.words)),
-           **measure(rec, clips)}
+           "speakers": len(val), "other_speech_folders": sorted({c.folder for c, _ in pieces} - set(rec.vocabulary.words)),
+           **measure(rec, pieces)}
     for codec in ("wav", "opus"):
         f = res[codec]
         print(f"{codec}: {f['right']}/{f['command_words']} command words right, "

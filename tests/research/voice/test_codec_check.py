@@ -29,7 +29,7 @@ def test_the_opus_round_trip_keeps_length_and_sound_but_is_lossy(val_clips):
 
 def test_measure_counts_both_codecs_on_the_same_clips(val_clips):
     clips = [c for c in val_clips if c.folder == "yes"][:3] + [c for c in val_clips if c.folder == "off"][:3]
-    res = measure(CommandRecognizer("bcresnet"), clips)
+    res = measure(CommandRecognizer("bcresnet"), [(c, read_wav(c.path)) for c in clips])
     assert res["clips"] == 6
     assert res["wav"]["command_words"] + res["wav"]["other_speech"] == 6
     assert res["wav"]["command_words"] == res["opus"]["command_words"] == 3
